@@ -1,0 +1,177 @@
+"""Axis controllers: the discrete 2-DOF PID that each drive runs.
+
+Control law (METHOD.md §3), per axis, at sample ``k`` with sample time ``h``::
+
+    u = kp (b r - y) + ki * I + kd * D(c r - y)
+
+* ``I`` integrates ``r - y`` by backward Euler: ``I[k] = I[k-1] + h (r[k] - y[k])``.
+* ``D`` is the filtered derivative ``s / (1 + s/N)`` discretised by backward Euler,
+  ``D[k] = (Tf D[k-1] + v[k] - v[k-1]) / (Tf + h)`` with ``Tf = 1/N``. ``N = inf``
+  (the default, the paper's ideal Eq. 4) gives the plain backward difference
+  ``(v[k] - v[k-1]) / h`` — as close to an ideal derivative as a sampled controller gets.
+* Setpoint weights ``(b, c)`` select the form: ``parallel`` (1, 1) is Eq. 4,
+  ``pi-d`` (1, 0) and ``i-pd`` (0, 0) keep the setpoint out of the derivative
+  (and the proportional) term.
+* An optional output limit ``|u| <= u_max`` (V) uses conditional integration as
+  anti-windup: the integrator holds while the output is saturated and the error
+  would drive it further into saturation.
+
+The loop is at rest before ``t = 0``, so a step applied at ``t = 0`` produces the
+derivative kick that the parallel form implies (in the continuous limit, the impulse).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import DesignError
+
+__all__ = [
+    "FORMS",
+    "PIDStructure",
+    "pid_polynomials",
+]
+
+#: Setpoint weights (b, c) of each named 2-DOF form.
+FORMS: dict[str, tuple[float, float]] = {
+    "parallel": (1.0, 1.0),
+    "pi-d": (1.0, 0.0),
+    "i-pd": (0.0, 0.0),
+}
+
+#: Names of the three gains of one axis, in the order of a parameter vector.
+GAIN_NAMES = ("kp", "ki", "kd")
+
+
+@dataclass(frozen=True)
+class PIDStructure:
+    """The fixed (not tuned) part of one axis controller.
+
+    Parameters
+    ----------
+    form
+        ``"parallel"``, ``"pi-d"`` or ``"i-pd"``; sets the setpoint weights.
+    derivative_filter
+        ``N`` in rad/s of ``kd s / (1 + s/N)``; ``math.inf`` for the ideal derivative.
+    output_limit
+        Symmetric actuator limit in V, or ``None`` for an unlimited drive.
+    b, c
+        Explicit setpoint weights; when given they override those of ``form``.
+    """
+
+    form: str = "parallel"
+    derivative_filter: float = math.inf
+    output_limit: float | None = None
+    b: float | None = None
+    c: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.form not in FORMS:
+            raise DesignError(
+                f"unknown PID form {self.form!r}; choose one of {', '.join(FORMS)}"
+            )
+        n = self.derivative_filter
+        if not isinstance(n, int | float) or math.isnan(n) or n <= 0:
+            raise DesignError(f"derivative filter N must be positive (rad/s) or inf, got {n!r}")
+        if self.output_limit is not None:
+            u = self.output_limit
+            if not isinstance(u, int | float) or not math.isfinite(u) or u <= 0:
+                raise DesignError(f"output_limit must be a positive finite voltage, got {u!r}")
+        for name in ("b", "c"):
+            w = getattr(self, name)
+            if w is not None and (not isinstance(w, int | float) or not math.isfinite(w)):
+                raise DesignError(f"setpoint weight {name} must be a finite number, got {w!r}")
+
+    @property
+    def weights(self) -> tuple[float, float]:
+        """Setpoint weights ``(b, c)``."""
+        b0, c0 = FORMS[self.form]
+        return (b0 if self.b is None else float(self.b), c0 if self.c is None else float(self.c))
+
+    @property
+    def filter_time(self) -> float:
+        """Derivative filter time constant ``Tf = 1/N`` in s (0 for the ideal derivative)."""
+        return 0.0 if math.isinf(self.derivative_filter) else 1.0 / self.derivative_filter
+
+    def as_dict(self) -> dict:
+        out: dict = {"form": self.form}
+        if not math.isinf(self.derivative_filter):
+            out["N"] = self.derivative_filter
+        if self.output_limit is not None:
+            out["u_max"] = self.output_limit
+        if self.b is not None:
+            out["b"] = self.b
+        if self.c is not None:
+            out["c"] = self.c
+        return out
+
+
+def check_gains(gains: np.ndarray, what: str = "PID gains") -> np.ndarray:
+    """Validate a ``(B, 3)`` array of ``(kp, ki, kd)``: finite and non-negative."""
+    g = np.asarray(gains, dtype=float)
+    if g.ndim == 1:
+        g = g[None, :]
+    if g.ndim != 2 or g.shape[1] != 3:
+        raise DesignError(f"{what} must have shape (B, 3), got {g.shape}")
+    if not np.all(np.isfinite(g)):
+        raise DesignError(f"{what} contain a non-finite value (NaN or inf)")
+    if np.any(g < 0):
+        raise DesignError(f"{what} must be non-negative")
+    return g
+
+
+def pid_polynomials(
+    gains: np.ndarray,
+    structure: PIDStructure,
+    sample_time: float | None,
+    *,
+    setpoint: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Transfer-function coefficients of the PID, batched over candidates.
+
+    Parameters
+    ----------
+    gains
+        ``(B, 3)`` array of ``(kp, ki, kd)``.
+    structure
+        Form, derivative filter and weights.
+    sample_time
+        ``h`` in s for the discrete controller (polynomials in ``z``, descending powers),
+        or ``None`` for the continuous controller (polynomials in ``s``).
+    setpoint
+        ``False`` for the feedback path ``C = U/(-Y)``; ``True`` for the setpoint path
+        ``F = U/R`` (with the weights ``b, c``).
+
+    Returns
+    -------
+    num, den
+        ``(B, 3)`` arrays, descending powers, sharing the denominator of all three terms.
+    """
+    g = np.asarray(gains, dtype=float).reshape(-1, 3)
+    kp, ki, kd = g[:, 0:1], g[:, 1:2], g[:, 2:3]
+    if setpoint:
+        b, c = structure.weights
+        kp, kd = kp * b, kd * c
+    tf = structure.filter_time
+    one = np.ones_like(kp)
+    if sample_time is None:
+        # C(s) = kp + ki/s + kd s/(1 + Tf s) = [kp s (Tf s + 1) + ki (Tf s + 1) + kd s^2] / [s (Tf s + 1)]
+        num = np.hstack([kp * tf + kd, kp + ki * tf, ki])
+        den = np.hstack([tf * one, one, 0 * one])
+    else:
+        h = float(sample_time)
+        # Backward Euler: I = h z/(z-1), D = (z-1)/((Tf+h) z - Tf); common den (z-1)((Tf+h)z - Tf).
+        a1, a0 = tf + h, -tf
+        # kp (z-1)(a1 z + a0) + ki h z (a1 z + a0) + kd (z-1)^2
+        num = np.hstack(
+            [
+                kp * a1 + ki * h * a1 + kd,
+                kp * (a0 - a1) + ki * h * a0 - 2 * kd,
+                -kp * a0 + kd,
+            ]
+        )
+        den = np.hstack([a1 * one, (a0 - a1) * one, -a0 * one])
+    return num, den
