@@ -50,7 +50,9 @@ __all__ = [
 
 def _check_filter(n: float) -> None:
     if not isinstance(n, int | float) or math.isnan(n) or n <= 0:
-        raise DesignError(f"compensator derivative filter N must be positive (rad/s) or inf, got {n!r}")
+        raise DesignError(
+            f"compensator derivative filter N must be positive (rad/s) or inf, got {n!r}"
+        )
 
 
 @dataclass(frozen=True)
@@ -171,7 +173,9 @@ class NeuralCompensator(Compensator):
         for name in ("lam", "beta"):
             v = getattr(self, name)
             if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-                raise DesignError(f"neural compensator {name} must be positive and finite, got {v!r}")
+                raise DesignError(
+                    f"neural compensator {name} must be positive and finite, got {v!r}"
+                )
         _check_filter(self.derivative_filter)
 
     @property

@@ -70,9 +70,7 @@ class PIDStructure:
 
     def __post_init__(self) -> None:
         if self.form not in FORMS:
-            raise DesignError(
-                f"unknown PID form {self.form!r}; choose one of {', '.join(FORMS)}"
-            )
+            raise DesignError(f"unknown PID form {self.form!r}; choose one of {', '.join(FORMS)}")
         n = self.derivative_filter
         if not isinstance(n, int | float) or math.isnan(n) or n <= 0:
             raise DesignError(f"derivative filter N must be positive (rad/s) or inf, got {n!r}")

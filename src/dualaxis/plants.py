@@ -114,8 +114,12 @@ class DiscretePlant:
 
 def discretize(plant: Plant, sample_time: float) -> DiscretePlant:
     """ZOH-discretise ``plant`` at ``sample_time`` seconds (exact for a piecewise-constant input)."""
-    if not (isinstance(sample_time, int | float) and math.isfinite(sample_time) and sample_time > 0):
-        raise DesignError(f"sample_time must be a positive finite number of seconds, got {sample_time!r}")
+    if not (
+        isinstance(sample_time, int | float) and math.isfinite(sample_time) and sample_time > 0
+    ):
+        raise DesignError(
+            f"sample_time must be a positive finite number of seconds, got {sample_time!r}"
+        )
     A, B, C, D = signal.tf2ss(plant.num, plant.den)
     Ad, Bd, Cd, Dd, _ = signal.cont2discrete((A, B, C, D), sample_time, method="zoh")
     numz, denz = signal.ss2tf(Ad, Bd, Cd, Dd)

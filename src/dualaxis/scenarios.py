@@ -21,7 +21,9 @@ __all__ = ["Reference", "StepScenario", "TrajectoryScenario", "time_grid"]
 def time_grid(duration: float, sample_time: float) -> np.ndarray:
     """Sample instants ``0, h, ..., K h`` covering ``duration`` seconds."""
     if not (math.isfinite(duration) and duration > 0):
-        raise DesignError(f"scenario duration must be a positive number of seconds, got {duration!r}")
+        raise DesignError(
+            f"scenario duration must be a positive number of seconds, got {duration!r}"
+        )
     k = round(duration / sample_time)
     if k < 2:
         raise DesignError(

@@ -60,7 +60,10 @@ class SimulationResult:
         return SimulationResult(
             self.t,
             self.reference,
-            *(getattr(self, n)[i] for n in ("x", "y", "e_x", "e_y", "contour_error", "u_x", "u_y", "d")),
+            *(
+                getattr(self, n)[i]
+                for n in ("x", "y", "e_x", "e_y", "contour_error", "u_x", "u_y", "d")
+            ),
         )
 
 
@@ -167,8 +170,16 @@ def simulate(
             d = np.sum(w2 * (comp.activation(pre) - act0[:, None]), axis=1)
         ux = pid_x.step(ref.x[k], yx, sin_t[k] * d)
         uy = pid_y.step(ref.y[k], yy, -cos_t[k] * d)
-        for name, val in (("x", yx), ("y", yy), ("e_x", ex), ("e_y", ey), ("eps", eps),
-                          ("u_x", ux), ("u_y", uy), ("d", d)):
+        for name, val in (
+            ("x", yx),
+            ("y", yy),
+            ("e_x", ex),
+            ("e_y", ey),
+            ("eps", eps),
+            ("u_x", ux),
+            ("u_y", uy),
+            ("d", d),
+        ):
             out[name][:, k] = val
         sx = sx @ px.A.T + ux[:, None] * px.B
         sy = sy @ py.A.T + uy[:, None] * py.B
