@@ -159,7 +159,7 @@ class TrajectoryScenario:
         return Reference(t=t, x=x, y=y, theta=th)
 
     def as_dict(self) -> dict:
-        return {"kind": self.name, **self.settings, "duration": self.duration}
+        return {"kind": self.name, **self.settings}
 
 
 def tangent_angle(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -1,0 +1,419 @@
+"""Design files (TOML): the platform, sample time, axis controllers, compensator and scenario.
+
+A design file fixes one candidate completely::
+
+    platform = "paper-xy"        # a preset, or [platform.x] / [platform.y] with num, den
+    sample_time = 1e-3           # s
+    [controller.x]
+    kp = 2.221e-3                # V/m
+    ki = 1.808e-6                # V/(m s)
+    kd = 8.251e-4                # V s/m
+    form = "parallel"            # parallel | pi-d | i-pd
+    # N = 200.0                  # derivative filter, rad/s (omit: ideal derivative)
+    # u_max = 10.0               # output limit, V (omit: unlimited)
+    [controller.y]
+    ...
+    [compensator]
+    kind = "none"                # none | pid | neural (with its parameters)
+    [scenario]
+    kind = "step"                # step | arc | points
+    angle_deg = 15.0
+    amplitude = 1.0              # m
+    duration = 3.0               # s
+
+Every key is checked: an unknown key, a wrong type or a bad value raises
+:class:`~dualaxis.errors.DesignError` naming it (``controller.x.kp``, ...).
+See ``docs/design-files.md`` for every key.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from .compensators import Compensator, NeuralCompensator, NoCompensator, PIDCompensator
+from .contour import Path
+from .controllers import FORMS, PIDStructure
+from .errors import DesignError
+from .plants import PRESETS, Plant
+from .scenarios import StepScenario, TrajectoryScenario, tangent_angle
+from .system import DualAxisSystem
+
+__all__ = [
+    "Design",
+    "arc_scenario",
+    "design_to_dict",
+    "load_design",
+    "parse_design",
+    "save_design",
+]
+
+
+@dataclass(frozen=True)
+class Design:
+    """One complete design: the system structure, its parameter vector and a scenario."""
+
+    system: DualAxisSystem
+    params: np.ndarray  # (P,)
+    scenario: StepScenario | TrajectoryScenario
+    platform: str | None = None  # preset name, if one was used
+
+    @property
+    def params_2d(self) -> np.ndarray:
+        return self.params[None, :]
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+class _Table:
+    """A TOML table under a dotted name, whose keys are consumed and checked."""
+
+    def __init__(self, data: Any, name: str):
+        if not isinstance(data, dict):
+            raise DesignError(f"{name} must be a table, got {type(data).__name__}")
+        self.data = dict(data)
+        self.name = name
+
+    def _key(self, key: str) -> str:
+        return f"{self.name}.{key}" if self.name else key
+
+    def number(
+        self, key: str, default: Any = ..., *, positive=False, nonneg=False, allow_inf=False
+    ):
+        if key not in self.data:
+            if default is ...:
+                raise DesignError(f"{self._key(key)} is missing")
+            return default
+        v = self.data.pop(key)
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise DesignError(f"{self._key(key)} must be a number, got {v!r}")
+        v = float(v)
+        if math.isnan(v) or (math.isinf(v) and not allow_inf):
+            raise DesignError(f"{self._key(key)} must be finite, got {v!r}")
+        if positive and not v > 0:
+            raise DesignError(f"{self._key(key)} must be positive, got {v!r}")
+        if nonneg and v < 0:
+            raise DesignError(f"{self._key(key)} must be non-negative, got {v!r}")
+        return v
+
+    def string(self, key: str, default: Any = ..., choices=None) -> str:
+        if key not in self.data:
+            if default is ...:
+                raise DesignError(f"{self._key(key)} is missing")
+            return default
+        v = self.data.pop(key)
+        if not isinstance(v, str):
+            raise DesignError(f"{self._key(key)} must be a string, got {v!r}")
+        if choices is not None and v not in choices:
+            raise DesignError(f"{self._key(key)} = {v!r} is not one of {', '.join(choices)}")
+        return v
+
+    def numbers(self, key: str, default: Any = ...) -> list[float]:
+        if key not in self.data:
+            if default is ...:
+                raise DesignError(f"{self._key(key)} is missing")
+            return default
+        v = self.data.pop(key)
+        if not isinstance(v, list) or not all(
+            isinstance(e, int | float) and not isinstance(e, bool) for e in v
+        ):
+            raise DesignError(f"{self._key(key)} must be a list of numbers, got {v!r}")
+        arr = [float(e) for e in v]
+        if not all(math.isfinite(e) for e in arr):
+            raise DesignError(f"{self._key(key)} must contain only finite numbers, got {v!r}")
+        return arr
+
+    def matrix(self, key: str) -> list[list[float]]:
+        if key not in self.data:
+            raise DesignError(f"{self._key(key)} is missing")
+        v = self.data.pop(key)
+        if not isinstance(v, list) or not v or not all(isinstance(r, list) for r in v):
+            raise DesignError(f"{self._key(key)} must be a list of rows, got {v!r}")
+        rows = []
+        for r in v:
+            if not all(isinstance(e, int | float) and not isinstance(e, bool) for e in r):
+                raise DesignError(f"{self._key(key)} must contain only numbers, got {v!r}")
+            rows.append([float(e) for e in r])
+        if not all(math.isfinite(e) for r in rows for e in r):
+            raise DesignError(f"{self._key(key)} must contain only finite numbers")
+        return rows
+
+    def table(self, key: str, default: Any = ...) -> _Table:
+        if key not in self.data:
+            if default is ...:
+                raise DesignError(f"[{self._key(key)}] is missing")
+            return _Table(default, self._key(key))
+        return _Table(self.data.pop(key), self._key(key))
+
+    def finish(self) -> None:
+        if self.data:
+            keys = ", ".join(self._key(k) for k in self.data)
+            raise DesignError(f"unknown key(s) in design: {keys}")
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def _parse_plant(t: _Table, default_name: str) -> Plant:
+    num = t.numbers("num")
+    den = t.numbers("den")
+    name = t.string("name", default_name)
+    unit = t.string("unit", "m")
+    t.finish()
+    return Plant(tuple(num), tuple(den), name=name, unit=unit)
+
+
+def _parse_controller(t: _Table) -> tuple[PIDStructure, list[float]]:
+    gains = [t.number(k, nonneg=True) for k in ("kp", "ki", "kd")]
+    form = t.string("form", "parallel", choices=tuple(FORMS))
+    n = t.number("N", math.inf, positive=True, allow_inf=True)
+    u_max = t.number("u_max", None, positive=True)
+    b = t.number("b", None)
+    c = t.number("c", None)
+    t.finish()
+    return PIDStructure(form=form, derivative_filter=n, output_limit=u_max, b=b, c=c), gains
+
+
+def _parse_compensator(t: _Table) -> tuple[Compensator, list[float]]:
+    kind = t.string("kind", "none", choices=("none", "pid", "neural"))
+    if kind == "none":
+        t.finish()
+        return NoCompensator(), []
+    if kind == "pid":
+        gains = [t.number(k) for k in ("kp", "ki", "kd")]
+        n = t.number("N", math.inf, positive=True, allow_inf=True)
+        t.finish()
+        return PIDCompensator(derivative_filter=n), gains
+    w1 = t.matrix("w1")
+    if not all(len(r) == 2 for r in w1):
+        raise DesignError(
+            f"{t.name}.w1 must have 2 columns (inputs eps, D eps), one row per neuron"
+        )
+    hidden = len(w1)
+    if "hidden" in t.data and t.number("hidden") != hidden:
+        raise DesignError(f"{t.name}.hidden does not match the {hidden} rows of {t.name}.w1")
+    w2 = t.numbers("w2")
+    if len(w2) != hidden:
+        raise DesignError(f"{t.name}.w2 must have {hidden} entries (one per hidden neuron)")
+    bias = t.number("bias", 0.0)
+    comp = NeuralCompensator(
+        hidden=hidden,
+        lam=t.number("lambda", 1.0, positive=True),
+        beta=t.number("beta", 2.0, positive=True),
+        derivative_filter=t.number("N", 100.0, positive=True, allow_inf=True),
+    )
+    t.finish()
+    return comp, [*(e for r in w1 for e in r), *w2, bias]
+
+
+def arc_scenario(
+    radius: float,
+    feed: float,
+    start_tangent_deg: float = -90.0,
+    end_tangent_deg: float = 0.0,
+    dwell: float = 0.5,
+) -> TrajectoryScenario:
+    """A circular arc starting at the origin, traversed at constant ``feed`` (m/s).
+
+    The tangent angle runs linearly from ``start_tangent_deg`` to ``end_tangent_deg``
+    (counter-clockwise when increasing); the reference then dwells at the end point for
+    ``dwell`` s. The default is the paper's Case 3 curve (tangent from -90 deg to 0 deg).
+    """
+    for name, v in (("radius", radius), ("feed", feed)):
+        if not (math.isfinite(v) and v > 0):
+            raise DesignError(f"scenario.{name} must be positive, got {v!r}")
+    if start_tangent_deg == end_tangent_deg:
+        raise DesignError("scenario start_tangent_deg and end_tangent_deg must differ")
+    if not (math.isfinite(dwell) and dwell >= 0):
+        raise DesignError(f"scenario.dwell must be non-negative, got {dwell!r}")
+    t0, t1 = math.radians(start_tangent_deg), math.radians(end_tangent_deg)
+    turn = 1.0 if t1 > t0 else -1.0
+    # Centre to the left of the initial direction (for a counter-clockwise turn).
+    cx, cy = -turn * radius * math.sin(t0), turn * radius * math.cos(t0)
+    length = radius * abs(t1 - t0)
+    t_move = length / feed
+
+    def tangent(t):
+        s = np.clip(np.asarray(t, float) / t_move, 0.0, 1.0)
+        return t0 + (t1 - t0) * s
+
+    def point(phi_tangent):
+        return (
+            cx + turn * radius * np.sin(phi_tangent),
+            cy - turn * radius * np.cos(phi_tangent),
+        )
+
+    def curve(s):
+        return point(t0 + (t1 - t0) * np.asarray(s, float))
+
+    return TrajectoryScenario(
+        px=lambda t: point(tangent(t))[0],
+        py=lambda t: point(tangent(t))[1],
+        theta=tangent,
+        duration=t_move + dwell,
+        path=Path.from_curve(curve, 0.0, 1.0),
+        name="arc",
+        settings={
+            "radius": radius,
+            "feed": feed,
+            "start_tangent_deg": start_tangent_deg,
+            "end_tangent_deg": end_tangent_deg,
+            "dwell": dwell,
+        },
+    )
+
+
+def _points_scenario(file: FilePath, base: FilePath | None) -> TrajectoryScenario:
+    path = file if file.is_absolute() or base is None else base / file
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as exc:
+        raise DesignError(f"scenario.file: cannot read {path}: {exc.strerror}") from None
+    if not rows or not {"t", "x", "y"} <= set(rows[0]):
+        raise DesignError(f"scenario.file {path} must be a CSV with columns t, x, y [, theta]")
+    try:
+        cols = {
+            k: np.array([float(r[k]) for r in rows]) for k in rows[0] if k in "t x y theta".split()
+        }
+    except (TypeError, ValueError):
+        raise DesignError(f"scenario.file {path} has a non-numeric entry") from None
+    t = cols["t"]
+    if not np.all(np.isfinite(np.r_[t, cols["x"], cols["y"]])) or np.any(np.diff(t) <= 0):
+        raise DesignError(
+            f"scenario.file {path}: t must increase strictly and all values be finite"
+        )
+    theta = cols.get("theta", tangent_angle(cols["x"], cols["y"]))
+
+    def interp(v):
+        return lambda tt: np.interp(tt, t - t[0], v)
+
+    return TrajectoryScenario(
+        px=interp(cols["x"]),
+        py=interp(cols["y"]),
+        theta=interp(np.unwrap(theta)),
+        duration=float(t[-1] - t[0]),
+        path=Path.from_points(cols["x"], cols["y"]),
+        name="points",
+        settings={"file": str(file)},
+    )
+
+
+def _parse_scenario(t: _Table, base: FilePath | None):
+    kind = t.string("kind", "step", choices=("step", "arc", "points"))
+    if kind == "step":
+        sc = StepScenario(
+            angle_deg=t.number("angle_deg", 15.0),
+            amplitude=t.number("amplitude", 1.0),
+            duration=t.number("duration", 3.0, positive=True),
+        )
+    elif kind == "arc":
+        sc = arc_scenario(
+            radius=t.number("radius", positive=True),
+            feed=t.number("feed", positive=True),
+            start_tangent_deg=t.number("start_tangent_deg", -90.0),
+            end_tangent_deg=t.number("end_tangent_deg", 0.0),
+            dwell=t.number("dwell", 0.5, nonneg=True),
+        )
+    else:
+        sc = _points_scenario(FilePath(t.string("file")), base)
+    t.finish()
+    return sc
+
+
+def parse_design(data: dict, *, base_dir: FilePath | None = None) -> Design:
+    """Build a :class:`Design` from an already-parsed TOML mapping."""
+    top = _Table(data, "")
+    platform = top.data.pop("platform", None)
+    if platform is None:
+        raise DesignError("platform is missing: a preset name or [platform.x] and [platform.y]")
+    preset = None
+    if isinstance(platform, str):
+        if platform not in PRESETS:
+            raise DesignError(
+                f"platform = {platform!r} is not a preset; choose {', '.join(PRESETS)} "
+                "or give [platform.x] and [platform.y] with num and den"
+            )
+        preset = platform
+        plant_x, plant_y = PRESETS[platform]
+    else:
+        pt = _Table(platform, "platform")
+        plant_x = _parse_plant(pt.table("x"), "X")
+        plant_y = _parse_plant(pt.table("y"), "Y")
+        pt.finish()
+    h = top.number("sample_time", 1e-3, positive=True)
+    ct = top.table("controller")
+    cx, gx = _parse_controller(ct.table("x"))
+    cy, gy = _parse_controller(ct.table("y"))
+    ct.finish()
+    comp, pc = _parse_compensator(top.table("compensator", {"kind": "none"}))
+    scenario = _parse_scenario(top.table("scenario", {"kind": "step"}), base_dir)
+    top.finish()
+    system = DualAxisSystem(plant_x, plant_y, h, cx, cy, comp)
+    params = system.check_params(np.array([*gx, *gy, *pc], dtype=float))[0]
+    return Design(system=system, params=params, scenario=scenario, platform=preset)
+
+
+def load_design(path: str | FilePath) -> Design:
+    """Read and validate a TOML design file."""
+    p = FilePath(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DesignError(f"design file {p} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DesignError(f"cannot read design file {p}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignError(f"{p} is not valid TOML: {exc}") from None
+    return parse_design(data, base_dir=p.parent)
+
+
+def _controller_dict(structure: PIDStructure, gains: np.ndarray) -> dict:
+    return {
+        "kp": float(gains[0]),
+        "ki": float(gains[1]),
+        "kd": float(gains[2]),
+        **structure.as_dict(),
+    }
+
+
+def design_to_dict(design: Design) -> dict:
+    """The TOML-ready mapping of a design (inverse of :func:`parse_design`)."""
+    s = design.system
+    p = np.asarray(design.params, float)
+    out: dict = {}
+    if design.platform is not None:
+        out["platform"] = design.platform
+    else:
+        out["platform"] = {
+            "x": {**s.plant_x.as_dict(), "unit": s.plant_x.unit},
+            "y": {**s.plant_y.as_dict(), "unit": s.plant_y.unit},
+        }
+    out["sample_time"] = s.sample_time
+    out["controller"] = {
+        "x": _controller_dict(s.controller_x, p[0:3]),
+        "y": _controller_dict(s.controller_y, p[3:6]),
+    }
+    out["compensator"] = s.compensator.as_dict(p[6:][None, :] if s.compensator.n_params else None)
+    out["scenario"] = design.scenario.as_dict()
+    return out
+
+
+def save_design(design: Design, path: str | FilePath) -> None:
+    """Write ``design`` as TOML, atomically (no half-written file on failure)."""
+    import tomli_w
+
+    text = tomli_w.dumps(design_to_dict(design))
+    target = FilePath(path)
+    tmp = target.with_name(target.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(target)

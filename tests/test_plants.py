@@ -1,0 +1,74 @@
+import control
+import numpy as np
+import pytest
+
+from dualaxis.errors import DesignError
+from dualaxis.plants import PRESETS, Plant, discretize, platform_preset
+
+
+def test_presets_are_the_papers_plants():
+    x, y = PRESETS["paper-xy"]
+    assert x.num == (171.2,) and x.den == (1.0, 13.82, 0.0)
+    assert y.num == (266.15,) and y.den == (1.0, 12.571, 0.0)
+    phi, xx = PRESETS["watch-polisher"]
+    assert phi.name == "phi" and phi.num == (266.15,) and phi.den == (1.0, 12.571, 0.0)
+    assert xx.name == "X" and xx.num == (171.2,)
+
+
+@pytest.mark.parametrize("h", [1e-4, 1e-3, 1e-2])
+@pytest.mark.parametrize(
+    "num,den",
+    [((171.2,), (1, 13.82, 0)), ((2.0,), (1.0, 1.0)), ((1.0, 3.0), (1.0, 2.0, 5.0, 1.0))],
+)
+def test_zoh_matches_python_control(num, den, h):
+    d = discretize(Plant(num, den), h)
+    ref = control.c2d(control.tf(num, den), h, method="zoh")
+    rnum, rden = control.tfdata(ref)
+    rnum, rden = np.ravel(rnum[0][0]), np.ravel(rden[0][0])
+    rnum = np.trim_zeros(rnum / rden[0], "f")
+    rden = rden / rden[0]
+    np.testing.assert_allclose(d.den_z, rden, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(d.num_z, rnum, rtol=1e-7, atol=1e-14)
+    # and the state-space form gives the same step response as python-control
+    n = 200
+    x = np.zeros(d.order)
+    ys = []
+    for _ in range(n):
+        ys.append(d.C @ x)
+        x = d.A @ x + d.B * 1.0
+    # ZOH is exact for a constant input: compare with the continuous step response at the
+    # samples (python-control's tf->ss route is less well conditioned at small h, hence 1e-5).
+    _, yref = control.step_response(control.tf(num, den), T=np.arange(n) * h)
+    np.testing.assert_allclose(ys, np.ravel(yref), rtol=1e-5, atol=1e-13)
+
+
+@pytest.mark.parametrize(
+    "num,den,msg",
+    [
+        ((1.0, 0.0), (1.0, 1.0), "not strictly proper"),
+        ((1.0,), (2.0,), "not strictly proper"),
+        ((float("nan"),), (1.0, 1.0), "non-finite"),
+        ((1.0,), (1.0, float("inf")), "non-finite"),
+        ((0.0,), (1.0, 1.0), "identically zero"),
+        (("a",), (1.0, 1.0), "list of numbers"),
+    ],
+)
+def test_bad_plants_are_refused(num, den, msg):
+    with pytest.raises(DesignError, match=msg):
+        Plant(num, den)
+
+
+def test_leading_zeros_and_normalisation():
+    p = Plant((0.0, 2.0), (2.0, 4.0, 0.0))
+    assert p.num == (1.0,) and p.den == (1.0, 2.0, 0.0)
+
+
+@pytest.mark.parametrize("h", [0.0, -1e-3, float("nan"), float("inf")])
+def test_bad_sample_time(h):
+    with pytest.raises(DesignError, match="sample_time"):
+        discretize(PRESETS["paper-xy"][0], h)
+
+
+def test_unknown_preset():
+    with pytest.raises(DesignError, match="unknown platform preset"):
+        platform_preset("nope")
