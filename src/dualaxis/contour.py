@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -38,10 +39,13 @@ def contour_error(e_x, e_y, theta):
 
 
 def contour_projections(e_x, e_y, theta):
-    """Projections of the contour error on the axes (Section 2.2):
+    """Projections of the contour error on the axes, as printed in Section 2.2:
     ``eps_x = e_x C_x^2 - e_y C_x C_y``, ``eps_y = e_x C_x C_y - e_y C_y^2``.
 
-    They equal ``eps * (C_x, C_y)``: the contour-error vector is normal to the line.
+    They equal ``eps * (C_x, C_y)``, of length ``|eps|``. Note that this vector is normal
+    to the line only at multiples of 90 deg: the correction from the actual point to the
+    line is ``eps * (C_x, -C_y)`` (the direction of Eq. 3's ``+C_x d``, ``-C_y d``), so
+    the printed ``eps_y`` has the opposite sign to its Y component.
     """
     cx, cy = np.sin(theta), np.cos(theta)
     e_x, e_y = np.asarray(e_x), np.asarray(e_y)
@@ -78,54 +82,128 @@ class Path:
         p = Path.from_points(x, y)
         return Path(vertices=p.vertices, params=s, curve=curve)
 
+    @cached_property
+    def _clean(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """Vertices (and curve parameters) without repeated consecutive points: a
+        reference at rest repeats its position thousands of times, and those copies
+        would crowd the real neighbours out of a k-nearest query."""
+        v = self.vertices
+        keep = np.r_[True, np.any(np.diff(v, axis=0) != 0.0, axis=1)]
+        if np.count_nonzero(keep) < 2:  # a single point: keep one zero-length segment
+            keep[-1] = True
+        return v[keep], None if self.params is None else self.params[keep]
+
+    @cached_property
+    def _tree(self) -> cKDTree:
+        return cKDTree(self._clean[0])
+
+    @cached_property
+    def _half_longest_segment(self) -> float:
+        v = self._clean[0]
+        return 0.5 * float(np.max(np.hypot(*np.diff(v, axis=0).T)))
+
     def distance(self, x, y, *, neighbours: int = 8) -> np.ndarray:
-        """Distance (m, non-negative) from each point ``(x, y)`` to the nearest point of the path."""
+        """Distance (m, non-negative) from each point ``(x, y)`` to the nearest point of the path.
+
+        The segments next to the ``neighbours`` nearest vertices are checked first; a
+        point whose answer those cannot certify is searched again with more vertices,
+        so the result is exact for any polyline.
+        """
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
         q = np.column_stack([x.ravel(), y.ravel()])
-        v = self.vertices
-        m = v.shape[0]
-        k = min(neighbours, m)
-        _, idx = cKDTree(v).query(q, k=k)
-        idx = np.asarray(idx).reshape(q.shape[0], k)
+        m = self._clean[0].shape[0]
         best = np.full(q.shape[0], np.inf)
         best_seg = np.zeros(q.shape[0], dtype=int)
         best_u = np.zeros(q.shape[0])
-        # Check the segments on either side of each candidate vertex.
-        for j in range(k):
-            for seg in (idx[:, j] - 1, idx[:, j]):
-                seg = np.clip(seg, 0, m - 2)
-                a, b = v[seg], v[seg + 1]
-                ab = b - a
-                den = np.einsum("ij,ij->i", ab, ab)
-                u = np.einsum("ij,ij->i", q - a, ab) / np.where(den > 0, den, 1.0)
-                u = np.clip(u, 0.0, 1.0)
-                d = np.hypot(*(a + u[:, None] * ab - q).T)
-                better = d < best
-                best = np.where(better, d, best)
-                best_seg = np.where(better, seg, best_seg)
-                best_u = np.where(better, u, best_u)
+        todo = np.arange(q.shape[0])
+        k = min(max(int(neighbours), 2), m)
+        while todo.size:
+            dk, d, seg, u = self._nearest_segments(q[todo], k)
+            better = d < best[todo]
+            best[todo[better]] = d[better]
+            best_seg[todo[better]] = seg[better]
+            best_u[todo[better]] = u[better]
+            if k == m:
+                break
+            # A segment at distance d < best has an endpoint within sqrt(d^2 + (L/2)^2)
+            # of the point (Pythagoras, L its length): certified once the k-th vertex
+            # is farther than sqrt(best^2 + (L_max/2)^2).
+            todo = todo[dk**2 <= best[todo] ** 2 + self._half_longest_segment**2]
+            k = min(4 * k, m)
         if self.curve is not None:
-            best = self._refine(q, best_seg, best_u, best)
+            best = self._refine(q, best_seg, best_u)
         return best.reshape(x.shape)
 
-    def _refine(self, q, seg, u, dist):
+    def _nearest_segments(self, q: np.ndarray, k: int):
+        """Nearest point on the segments either side of each of the ``k`` nearest vertices.
+
+        Returns the k-th vertex distance, the distance, the segment and the position on it.
+        """
+        v = self._clean[0]
+        m = v.shape[0]
+        dk = np.empty(q.shape[0])
+        best = np.full(q.shape[0], np.inf)
+        best_seg = np.zeros(q.shape[0], dtype=int)
+        best_u = np.zeros(q.shape[0])
+        rows = max(1, 2_000_000 // k)  # bound the (rows, k) work arrays
+        for lo in range(0, q.shape[0], rows):
+            sl = slice(lo, lo + rows)
+            qq = q[sl]
+            dist_k, idx = self._tree.query(qq, k=k)
+            dist_k = np.asarray(dist_k).reshape(qq.shape[0], k)
+            idx = np.asarray(idx).reshape(qq.shape[0], k)
+            dk[sl] = dist_k[:, -1]
+            seg = np.clip(np.concatenate([idx - 1, idx], axis=1), 0, m - 2)
+            a, b = v[seg], v[seg + 1]  # (n, 2k, 2)
+            ab = b - a
+            den = np.einsum("ijk,ijk->ij", ab, ab)
+            u = np.einsum("ijk,ijk->ij", qq[:, None, :] - a, ab) / np.where(den > 0, den, 1.0)
+            u = np.clip(u, 0.0, 1.0)
+            d = np.hypot(*np.moveaxis(a + u[..., None] * ab - qq[:, None, :], -1, 0))
+            j = np.argmin(d, axis=1)
+            r = np.arange(qq.shape[0])
+            best[sl], best_seg[sl], best_u[sl] = d[r, j], seg[r, j], u[r, j]
+        return dk, best, best_seg, best_u
+
+    def _refine(self, q, seg, u):
         """Golden-section search for the exact nearest curve parameter around the polyline hit."""
-        s = self.params
+        s = self._clean[1]
         m = s.size
+        f = self._curve_distance
         lo = s[np.clip(seg - 1, 0, m - 1)]
         hi = s[np.clip(seg + 2, 0, m - 1)]
-        f = lambda p: np.hypot(*(np.vstack(self.curve(p)).T - q).T)  # noqa: E731
-        g = (np.sqrt(5.0) - 1.0) / 2.0
-        a, b = lo.copy(), hi.copy()
+        # Every candidate is a point *on* the curve (the polyline hit included), so the
+        # minimum is an upper bound on the truth. The polyline distance itself is not:
+        # a chord passes closer than the curve to a point inside a convex arc.
+        hit = s[seg] + u * (s[np.clip(seg + 1, 0, m - 1)] - s[seg])
+        best = np.minimum(_golden(f, q, lo, hi), f(q, hit))
+        v = self._clean[0]
+        seam = np.hypot(*(v[0] - v[-1]))
+        if m >= 4 and seam <= 1e-6 * np.median(np.hypot(*np.diff(v, axis=0).T)):
+            # A closed curve: a point near the seam may be nearest to the other end.
+            near = (seg <= 1) | (seg >= m - 3)
+            if np.any(near):
+                start = seg[near] <= 1
+                lo2 = np.where(start, s[m - 3], s[0])
+                hi2 = np.where(start, s[m - 1], s[2])
+                best[near] = np.minimum(best[near], _golden(f, q[near], lo2, hi2))
+        return best
+
+    def _curve_distance(self, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+        cx, cy = self.curve(p)
+        return np.hypot(np.asarray(cx, float) - q[:, 0], np.asarray(cy, float) - q[:, 1])
+
+
+def _golden(f, q: np.ndarray, a: np.ndarray, b: np.ndarray, iterations: int = 60) -> np.ndarray:
+    """Vectorised golden-section minimisation of ``f(q, p)`` over ``p`` in ``[a, b]``."""
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    a, b = a.copy(), b.copy()
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = f(q, c), f(q, d)
+    for _ in range(iterations):
+        left = fc < fd
+        b = np.where(left, d, b)
+        a = np.where(left, a, c)
         c, d = b - g * (b - a), a + g * (b - a)
-        fc, fd = f(c), f(d)
-        for _ in range(60):
-            left = fc < fd
-            b = np.where(left, d, b)
-            a = np.where(left, a, c)
-            c_new = b - g * (b - a)
-            d_new = a + g * (b - a)
-            c, d = c_new, d_new
-            fc, fd = f(c), f(d)
-        refined = np.minimum(fc, fd)
-        return np.minimum(dist, refined)
+        fc, fd = f(q, c), f(q, d)
+    return np.minimum(fc, fd)
