@@ -18,6 +18,7 @@ import numpy as np
 
 from .compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from .controllers import PIDStructure
+from .errors import DesignError
 from .scenarios import Reference
 from .system import DualAxisSystem
 
@@ -115,6 +116,8 @@ def simulate(
     system: DualAxisSystem,
     params: np.ndarray,
     scenario,
+    *,
+    scheduled_gains: np.ndarray | None = None,
 ) -> SimulationResult:
     """Simulate ``B`` candidates of ``system`` on ``scenario``.
 
@@ -128,6 +131,12 @@ def simulate(
         A :class:`~dualaxis.scenarios.StepScenario`, a
         :class:`~dualaxis.scenarios.TrajectoryScenario`, or an already sampled
         :class:`~dualaxis.scenarios.Reference` on the system's sample grid.
+    scheduled_gains
+        Optional ``(K+1, 6)`` PID gains ``[kp_x, ki_x, kd_x, kp_y, ki_y, kd_y]`` per sample
+        (gain scheduling by the tangent angle, see :mod:`dualaxis.scheduling`). They replace
+        the first six columns of ``params`` at every step, for every candidate. The
+        integral term stays in position form ``ki[k] I[k]``, so a gain change moves the
+        command at once; schedules interpolate smoothly in angle, which keeps that small.
 
     Returns
     -------
@@ -138,6 +147,13 @@ def simulate(
     gx, gy, pc = system.split(params)
     ref = scenario if isinstance(scenario, Reference) else scenario.sample(h)
     nb, nk = gx.shape[0], ref.t.size
+    if scheduled_gains is not None:
+        sched = np.asarray(scheduled_gains, dtype=float)
+        if sched.shape != (nk, 6) or not np.all(np.isfinite(sched)) or np.any(sched < 0):
+            raise DesignError(
+                f"scheduled_gains must be finite, non-negative and of shape ({nk}, 6), "
+                f"got {sched.shape}"
+            )
     px, py = system.discrete_x, system.discrete_y
     pid_x = _PIDState(gx, system.controller_x, h)
     pid_y = _PIDState(gy, system.controller_y, h)
@@ -154,6 +170,9 @@ def simulate(
     out = {n: np.empty((nb, nk)) for n in ("x", "y", "e_x", "e_y", "eps", "u_x", "u_y", "d")}
     sin_t, cos_t = np.sin(ref.theta), np.cos(ref.theta)
     for k in range(nk):
+        if scheduled_gains is not None:
+            pid_x.kp, pid_x.ki, pid_x.kd = sched[k, 0], sched[k, 1], sched[k, 2]
+            pid_y.kp, pid_y.ki, pid_y.kd = sched[k, 3], sched[k, 4], sched[k, 5]
         yx = sx @ px.C
         yy = sy @ py.C
         ex = ref.x[k] - yx
