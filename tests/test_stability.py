@@ -20,6 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy import signal
+from scipy.optimize import minimize_scalar
 
 from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from dualaxis.controllers import PIDStructure, pid_polynomials
@@ -397,7 +398,20 @@ def test_g1_g2_g3_by_hand(deg, domain):
     gamma_c = 1.0 * np.linalg.norm(w2) * np.linalg.svd(w1, compute_uv=False)[0]  # lam beta/2 = 1
     tf = 0.01
     dmax = 2.0 / (2 * tf + H) if domain == "discrete" else 1.0 / tf
-    gamma_eps = gamma_c * math.sqrt(1.0 + dmax**2)
+    plain = gamma_c * math.sqrt(1.0 + dmax**2)  # input (eps, D eps) as it is
+
+    # Best bound over input scalings (eps, alpha D eps), found by an independent 1-D search.
+    def product(log_alpha):
+        a = 10.0**log_alpha
+        w1s = w1 * np.array([1.0, 1.0 / a])
+        return (
+            np.linalg.norm(w2) * np.linalg.svd(w1s, compute_uv=False)[0] * math.hypot(1, a * dmax)
+        )
+
+    best = minimize_scalar(product, bounds=(-8, 4), method="bounded", options={"xatol": 1e-10}).fun
+    assert best <= plain * (1 + 1e-12)
+    assert best * (1 - 1e-9) <= cert.gamma_eps[0] <= best * 1.01
+    gamma_eps = cert.gamma_eps[0]
     hx, hy = cert.hinf_x[0], cert.hinf_y[0]
     assert hx == pytest.approx(norm_of(WP[0], CASE4_1, domain), rel=1e-9)
     cx, cy = math.sin(math.radians(deg)), math.cos(math.radians(deg))
@@ -407,7 +421,6 @@ def test_g1_g2_g3_by_hand(deg, domain):
     a2x = gamma_eps * abs(cx * cy) * hx / (1 - g1)
     a2y = gamma_eps * abs(cx * cy) * hy / (1 - g2)
     assert cert.gamma_c[0] == pytest.approx(gamma_c, rel=1e-12)
-    assert cert.gamma_eps[0] == pytest.approx(gamma_eps, rel=1e-12)
     assert cert.g1[0] == pytest.approx(g1, rel=1e-12, abs=1e-300)
     assert cert.g2[0] == pytest.approx(g2, rel=1e-12, abs=1e-300)
     assert cert.g3[0] == pytest.approx(a2x * a2y, rel=1e-12, abs=1e-300)
@@ -440,8 +453,9 @@ def test_neural_loop_gain_matches_dense_sweep(deg, domain):
         )
         return np.abs(m) * np.sqrt(1 + np.abs(derivative_response(w, domain, H, n)) ** 2)
 
-    ref = cert.gamma_c[0] * dense_sup(f, domain, H)[0]
-    assert cert.loop_gain[0] == pytest.approx(ref, rel=1e-4)
+    direct = cert.gamma_c[0] * dense_sup(f, domain, H)[0]
+    triangle = cert.gamma_eps[0] * (sx2 * cert.hinf_x[0] + sy2 * cert.hinf_y[0])
+    assert cert.loop_gain[0] == pytest.approx(min(direct, triangle), rel=1e-4)
     # never worse than the triangle-inequality bound through gamma_eps
     assert cert.loop_gain[0] <= cert.gamma_eps[0] * (
         sx2 * cert.hinf_x[0] + sy2 * cert.hinf_y[0]

@@ -207,9 +207,17 @@ class NeuralCompensator(Compensator):
         act = self.activation(pre) - self.activation(b)[:, None]
         return np.einsum("bh,bh->b", w2, act)
 
-    def gain_bound(self, params: np.ndarray) -> np.ndarray:
+    def gain_bound(self, params: np.ndarray, input_scale=1.0) -> np.ndarray:
+        """``gamma_c = (lam beta/2) ||W2||_2 ||W1 diag(1, 1/alpha)||_2``: the bound from the
+        rescaled input ``(eps, alpha D eps)`` (``alpha = input_scale``, 1 by default; any
+        ``alpha > 0`` gives a valid bound, which :mod:`dualaxis.stability` exploits).
+        ``input_scale`` may be an array of shape ``(A,)``; the result is then ``(B, A)``."""
         w1, w2, _ = self.unpack(params)
-        return self.slope * np.linalg.norm(w2, axis=1) * np.linalg.norm(w1, ord=2, axis=(1, 2))
+        alpha = np.asarray(input_scale, dtype=float)
+        scale = np.stack([np.ones_like(alpha), 1.0 / alpha], axis=-1)  # (..., 2)
+        w1s = w1.reshape(w1.shape[0], *([1] * alpha.ndim), *w1.shape[1:]) * scale[..., None, :]
+        spec = np.linalg.norm(w1s, ord=2, axis=(-2, -1))
+        return self.slope * np.linalg.norm(w2, axis=1).reshape(-1, *([1] * alpha.ndim)) * spec
 
     def as_dict(self, params: np.ndarray | None = None) -> dict:
         out: dict = {

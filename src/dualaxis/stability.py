@@ -921,7 +921,7 @@ def certify(
     gamma_c = comp.gain_bound(pc) if comp.n_params else np.zeros(nb)
     ncc, dcc = _linear_compensator(system, pc, domain)
     if isinstance(comp, NeuralCompensator):
-        gamma_eps = gamma_c * math.sqrt(1.0 + _derivative_peak(comp.filter_time, domain, h) ** 2)
+        gamma_eps = _neural_gamma_eps(comp, pc, _derivative_peak(comp.filter_time, domain, h))
     elif isinstance(comp, PIDCompensator):
         gamma_eps, _ = _hinf(ncc, dcc, var, h, min_decay)
     else:
@@ -943,7 +943,13 @@ def certify(
         loop_gain, _ = _hinf(cnum, cden, var, h, min_decay)
     else:
         peak = _neural_loop_peak(lx, ly, nominal, sumx[1], sumy[1], comp, sx2, sy2, domain)
-        loop_gain = _safe_mul(gamma_c, peak)
+        # Two valid bounds; take the smaller: the frequency-wise one through [1; D] M at
+        # the plain input scaling, and ||M|| <= sx2 ||H_x|| + sy2 ||H_y|| through the
+        # scaling-optimised gamma_eps.
+        loop_gain = np.minimum(
+            _safe_mul(gamma_c, peak),
+            _safe_mul(gamma_eps, sx2, hx) + _safe_mul(gamma_eps, sy2, hy),
+        )
 
     coupled = nominal.copy()
     if not isinstance(comp, NoCompensator):
@@ -985,6 +991,23 @@ def certify(
         loop_certified=nominal & (loop_gain < 1),
         coupled_stable=coupled,
     )
+
+
+def _neural_gamma_eps(comp: NeuralCompensator, pc: np.ndarray, d_peak: float) -> np.ndarray:
+    """Gain bound of ``eps -> d`` through the input ``(eps, D eps)``, minimised over an
+    input scaling: for every ``alpha > 0``, ``|d| <= gamma_c(alpha) ||(eps, alpha D eps)||``
+    with ``gamma_c(alpha) = slope ||W2|| ||W1 diag(1, 1/alpha)||`` and
+    ``||[1; alpha D]||_inf = sqrt(1 + alpha^2 max|D|^2)``, so the smallest product over
+    ``alpha`` is a valid bound. ``alpha = 1`` is the plain ``gamma_c sqrt(1 + max|D|^2)``;
+    scaling the rate input by about ``1/max|D|`` (both inputs then in metres) is typically
+    tens of times less conservative for a derivative filter of 100 rad/s."""
+    if not math.isfinite(d_peak) or d_peak <= 0:
+        alphas = np.array([1.0])
+    else:
+        alphas = np.unique(np.r_[1.0, np.logspace(-3, 3, 61) / d_peak])
+    gam = comp.gain_bound(pc, alphas)  # (B, A)
+    prod = gam * np.sqrt(1.0 + (alphas * d_peak) ** 2)[None, :]
+    return prod.min(axis=1)
 
 
 def _neural_loop_peak(lx, ly, ok, poles_x, poles_y, comp, sx2, sy2, domain) -> np.ndarray:
