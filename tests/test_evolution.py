@@ -480,3 +480,24 @@ def test_cmaes_all_invalid_does_not_crash():
     opt = CMAES(box(3), seed=0, max_generations=5)
     res = run(opt, lambda x: np.full(x.shape[0], -np.inf), max_generations=None)
     assert res.x is None and res.fitness == -np.inf and res.generation <= 5
+
+
+def test_relative_xi_does_not_stop_a_population_that_has_not_started():
+    """exp(-J) fitness that is ~1e-30 everywhere: the paper's absolute test stops at once,
+    the relative one keeps going and finds the optimum."""
+    from dualaxis.evolution import Bounds, EvolutionaryProgramming, run
+
+    b = Bounds(np.full(2, -10.0), np.full(2, 10.0))
+
+    def f(x):
+        return np.exp(-(70.0 + np.sum(x**2, axis=1)))
+
+    absolute = EvolutionaryProgramming(b, n_parents=10, n_offspring=3, seed=3, max_generations=60)
+    res = run(absolute, f, max_generations=60)
+    assert res.generation == 1 and "xi" in res.stop_reason
+    rel = EvolutionaryProgramming(
+        b, n_parents=10, n_offspring=3, seed=3, max_generations=60, xi_relative=True
+    )
+    res = run(rel, f, max_generations=60)
+    assert res.generation > 1
+    assert np.max(np.abs(res.x)) < 0.5

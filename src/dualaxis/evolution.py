@@ -351,6 +351,10 @@ class Optimizer(abc.ABC):
     xi
         Stop when ``max − min`` of the parents' fitness is below ``xi`` (the paper's
         ``|Ō_max − Ō_min| < ξ``); ``0`` disables it.
+    xi_relative
+        Compare the spread with ``xi |best|`` instead of ``xi`` (default ``False``, the
+        paper's absolute test). For a fitness like ``exp(-J)`` whose first generations can
+        all be ~1e-30, the absolute test "converges" on a population that has not started.
     max_generations, max_evaluations
         Optional budgets (``None`` = unlimited).
     seed
@@ -367,6 +371,7 @@ class Optimizer(abc.ABC):
         feasible: FeasibleFn | None = None,
         max_resamples: int = 10,
         xi: float = 1e-5,
+        xi_relative: bool = False,
         max_generations: int | None = None,
         max_evaluations: int | None = None,
         seed: int | np.random.SeedSequence | None = None,
@@ -379,6 +384,9 @@ class Optimizer(abc.ABC):
         self.feasible = feasible
         self.max_resamples = _int_setting(max_resamples, f"{self.name}.max_resamples", 0)
         self.xi = _float_setting(xi, f"{self.name}.xi", low=0.0, open_low=False)
+        if not isinstance(xi_relative, bool):
+            raise DesignError(f"{self.name}.xi_relative must be true or false")
+        self.xi_relative = xi_relative
         self.max_generations = _optional_limit(max_generations, f"{self.name}.max_generations")
         self.max_evaluations = _optional_limit(max_evaluations, f"{self.name}.max_evaluations")
         try:
@@ -531,9 +539,11 @@ class Optimizer(abc.ABC):
         if self._stop_reason:
             return
         spread = float(pf.max() - pf.min()) if pf.size and np.all(np.isfinite(pf)) else math.inf
-        if spread < self.xi:
+        limit = self.xi * abs(float(pf.max())) if self.xi_relative and pf.size else self.xi
+        if spread < limit:
+            what = f"xi |best| = {limit:.3g}" if self.xi_relative else f"xi = {self.xi:g}"
             self._stop_reason = (
-                f"fitness spread over the parents {spread:.3g} < xi = {self.xi:g} "
+                f"fitness spread over the parents {spread:.3g} < {what} "
                 f"(generation {self.generation})"
             )
         elif self.max_generations is not None and self.generation >= self.max_generations:
@@ -698,6 +708,7 @@ class EvolutionaryProgramming(Optimizer):
         feasible: FeasibleFn | None = None,
         max_resamples: int = 10,
         xi: float = 1e-5,
+        xi_relative: bool = False,
         max_generations: int | None = None,
         max_evaluations: int | None = None,
         seed: int | np.random.SeedSequence | None = None,
@@ -707,6 +718,7 @@ class EvolutionaryProgramming(Optimizer):
             feasible=feasible,
             max_resamples=max_resamples,
             xi=xi,
+            xi_relative=xi_relative,
             max_generations=max_generations,
             max_evaluations=max_evaluations,
             seed=seed,
@@ -898,6 +910,7 @@ class CMAES(Optimizer):
         feasible: FeasibleFn | None = None,
         max_resamples: int = 10,
         xi: float = 1e-5,
+        xi_relative: bool = False,
         max_generations: int | None = None,
         max_evaluations: int | None = None,
         seed: int | np.random.SeedSequence | None = None,
@@ -909,6 +922,7 @@ class CMAES(Optimizer):
             feasible=feasible,
             max_resamples=max_resamples,
             xi=xi,
+            xi_relative=xi_relative,
             max_generations=max_generations,
             max_evaluations=max_evaluations,
             seed=seed,
