@@ -801,3 +801,25 @@ def test_certificate_is_not_vacuous():
     for flag in (cert.loop_certified, cert.paper_certified):
         assert 0.05 < flag.mean() < 0.95
     assert np.all(cert.loop_certified <= cert.nominal_stable)
+
+
+def test_paper_only_screening_agrees_with_the_full_certificate():
+    """The tuner's fast path (coarse lower bounds, then full norms for survivors) must give
+    the same verdict and, for certified candidates, the same g1-g3 as the full certificate."""
+    rng = np.random.default_rng(7)
+    system = _neural_system()
+    nb = 300
+    pid = np.exp(rng.uniform(np.log(0.3), np.log(3.0), (nb, 6))) * np.r_[CASE4_1, CASE4_2]
+    net = rng.normal(size=(nb, 10)) * np.r_[np.full(6, 3.0), np.full(3, 0.02), 0.3]
+    p = np.hstack([pid, net])
+    th = math.radians(30)
+    full = certify(system, p, th)
+    fast = certify(system, p, th, paper_only=True)
+    assert np.array_equal(full.paper_certified, fast.paper_certified)
+    assert 0 < np.sum(full.paper_certified) < nb  # both outcomes occur
+    ok = full.paper_certified
+    for name in ("g1", "g2", "g3", "hinf_x", "hinf_y"):
+        np.testing.assert_allclose(getattr(fast, name)[ok], getattr(full, name)[ok], rtol=1e-12)
+        # rejected candidates report lower bounds of the full values
+        assert np.all(getattr(fast, name)[~ok] <= getattr(full, name)[~ok] * (1 + 1e-12))
+    assert np.all(np.isnan(fast.loop_gain[full.nominal_stable]))

@@ -216,7 +216,12 @@ class NeuralCompensator(Compensator):
         alpha = np.asarray(input_scale, dtype=float)
         scale = np.stack([np.ones_like(alpha), 1.0 / alpha], axis=-1)  # (..., 2)
         w1s = w1.reshape(w1.shape[0], *([1] * alpha.ndim), *w1.shape[1:]) * scale[..., None, :]
-        spec = np.linalg.norm(w1s, ord=2, axis=(-2, -1))
+        # Largest singular value of each (H, 2) matrix in closed form: the largest
+        # eigenvalue of the 2x2 Gram matrix (an SVD per candidate and scaling is ~50x slower).
+        a = np.einsum("...i,...i->...", w1s[..., 0], w1s[..., 0])
+        c = np.einsum("...i,...i->...", w1s[..., 1], w1s[..., 1])
+        b = np.einsum("...i,...i->...", w1s[..., 0], w1s[..., 1])
+        spec = np.sqrt(0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b))
         return self.slope * np.linalg.norm(w2, axis=1).reshape(-1, *([1] * alpha.ndim)) * spec
 
     def as_dict(self, params: np.ndarray | None = None) -> dict:

@@ -528,7 +528,9 @@ def _zoom(mag, a: np.ndarray, b: np.ndarray, best_f: np.ndarray, best_w: np.ndar
     return best_f, best_w
 
 
-def _sup(mag, features: np.ndarray, domain: str, h: float, n_grid: int | None = None):
+def _sup(
+    mag, features: np.ndarray, domain: str, h: float, n_grid: int | None = None, refine: bool = True
+):
     """``sup_w mag(w)`` per candidate for a magnitude function ``mag((B, K)) -> (B, K)``.
 
     A dense log sweep plus the feature frequencies, then the best ``_N_REFINE`` local
@@ -558,7 +560,7 @@ def _sup(mag, features: np.ndarray, domain: str, h: float, n_grid: int | None = 
     a = np.take_along_axis(grid, lo_i, axis=1)
     b = np.take_along_axis(grid, hi_i, axis=1)
     finite = np.isfinite(best_f)
-    if np.any(finite):
+    if refine and np.any(finite):
         rf, rw = _zoom(mag, a[finite], b[finite], best_f[finite], best_w[finite])
         best_f, best_w = best_f.copy(), best_w.copy()
         best_f[finite], best_w[finite] = rf, rw
@@ -583,8 +585,12 @@ def _hinf(
     *,
     den_summary: tuple[RootSummary, np.ndarray] | None = None,
     n_grid: int | None = None,
+    refine: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """H-infinity norm of ``num/den`` in ``variable`` (``"s"`` or ``"w"``); see :func:`hinf_norm`."""
+    """H-infinity norm of ``num/den`` in ``variable`` (``"s"`` or ``"w"``); see :func:`hinf_norm`.
+
+    With ``refine=False`` (and a small ``n_grid``) it returns the largest sampled
+    magnitude: a cheap *lower* bound of the norm, used to screen candidates."""
     domain = "continuous" if variable == "s" else "discrete"
     num = np.atleast_2d(np.asarray(num, dtype=float))
     den = np.atleast_2d(np.asarray(den, dtype=float))
@@ -609,7 +615,12 @@ def _hinf(
     live = ok & ~zero
     if np.any(live):
         v, w = _sup(
-            _rational_mag(num[live], den[live], variable, h), features[live], domain, h, n_grid
+            _rational_mag(num[live], den[live], variable, h),
+            features[live],
+            domain,
+            h,
+            n_grid,
+            refine,
         )
         if domain == "continuous":
             # A proper, not strictly proper, function approaches |lead ratio| as w -> inf.
@@ -856,6 +867,7 @@ def certify(
     *,
     domain: str = "discrete",
     min_decay: float = MIN_DECAY,
+    paper_only: bool = False,
 ) -> Certificate:
     """Small-gain stability certificate of each candidate (Section 3.1, METHOD.md section 5).
 
@@ -872,6 +884,11 @@ def certify(
         (the paper's analysis).
     min_decay
         Stability margin (1/s) of the nominal roots.
+    paper_only
+        Compute only what the paper's conditions need (nominal stability, the H-infinity
+        norms, ``gamma_c``, ``gamma_eps``, ``g1..g3``) — the tuner's fast screening path.
+        ``loop_gain`` is then NaN (``loop_certified`` false) and ``coupled_stable`` is
+        the nominal stability.
 
     Returns
     -------
@@ -914,8 +931,6 @@ def certify(
     stx, sty = sumx[0].stable, sumy[0].stable
     nominal = stx & sty
     var = lx.variable
-    hx, fx = _hinf(lx.h_num, lx.char, var, h, min_decay, den_summary=sumx)
-    hy, fy = _hinf(ly.h_num, ly.char, var, h, min_decay, den_summary=sumy)
 
     pc = p[:, 6:]
     gamma_c = comp.gain_bound(pc) if comp.n_params else np.zeros(nb)
@@ -927,15 +942,31 @@ def certify(
     else:
         gamma_eps = np.zeros(nb)
 
-    g1 = _safe_mul(gamma_eps, sx2, hx)
-    g2 = _safe_mul(gamma_eps, sy2, hy)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a2x = _safe_mul(gamma_eps, cross, hx) / (1.0 - g1)
-        a2y = _safe_mul(gamma_eps, cross, hy) / (1.0 - g2)
-    g3 = np.where((g1 < 1) & (g2 < 1), _safe_mul(a2x, a2y), np.inf)
+    if paper_only and isinstance(comp, NeuralCompensator):
+        # Screening: a coarse sweep gives lower bounds of the norms, hence of g1-g3 (each
+        # increases with ||H_x||, ||H_y||); refine only the candidates they cannot reject.
+        # A rejected candidate reports these lower bounds (all >= 1 where it matters).
+        hx, fx = _hinf(
+            lx.h_num, lx.char, var, h, min_decay, den_summary=sumx, n_grid=24, refine=False
+        )
+        hy, fy = _hinf(
+            ly.h_num, ly.char, var, h, min_decay, den_summary=sumy, n_grid=24, refine=False
+        )
+        lb1, lb2, lb3 = _paper_conditions(gamma_eps, sx2, sy2, cross, hx, hy)
+        live = nominal & (lb1 < 1) & (lb2 < 1) & (lb3 < 1)
+        if np.any(live):
+            hx[live], fx[live] = _hinf(lx.h_num[live], lx.char[live], var, h, min_decay)
+            hy[live], fy[live] = _hinf(ly.h_num[live], ly.char[live], var, h, min_decay)
+    else:
+        hx, fx = _hinf(lx.h_num, lx.char, var, h, min_decay, den_summary=sumx)
+        hy, fy = _hinf(ly.h_num, ly.char, var, h, min_decay, den_summary=sumy)
+
+    g1, g2, g3 = _paper_conditions(gamma_eps, sx2, sy2, cross, hx, hy)
 
     if isinstance(comp, NoCompensator):
         loop_gain = np.zeros(nb)
+    elif paper_only:
+        loop_gain = np.full(nb, np.nan)
     elif not constant:
         loop_gain = _safe_mul(gamma_eps, sx2, hx) + _safe_mul(gamma_eps, sy2, hy)
     elif isinstance(comp, PIDCompensator):
@@ -952,7 +983,7 @@ def certify(
         )
 
     coupled = nominal.copy()
-    if not isinstance(comp, NoCompensator):
+    if not isinstance(comp, NoCompensator) and not paper_only:
         # The coupled loop can be stable even when an axis alone is not.
         coupled[:] = True
         angles = [sx2] if constant else _frozen_angles(theta, sx2)
@@ -991,6 +1022,17 @@ def certify(
         loop_certified=nominal & (loop_gain < 1),
         coupled_stable=coupled,
     )
+
+
+def _paper_conditions(gamma_eps, sx2, sy2, cross, hx, hy):
+    """Eqs. 15, 17, 19: ``g1, g2, g3`` from the gain bound and the two norms."""
+    g1 = _safe_mul(gamma_eps, sx2, hx)
+    g2 = _safe_mul(gamma_eps, sy2, hy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a2x = _safe_mul(gamma_eps, cross, hx) / (1.0 - g1)
+        a2y = _safe_mul(gamma_eps, cross, hy) / (1.0 - g2)
+    g3 = np.where((g1 < 1) & (g2 < 1), _safe_mul(a2x, a2y), np.inf)
+    return g1, g2, g3
 
 
 def _neural_gamma_eps(comp: NeuralCompensator, pc: np.ndarray, d_peak: float) -> np.ndarray:
