@@ -1,0 +1,155 @@
+import json
+import math
+
+import control as ct
+import numpy as np
+import pytest
+
+from dualaxis.design import load_design, save_design
+from dualaxis.errors import DesignError
+from dualaxis.fitness import Fitness
+from dualaxis.tuning import (
+    GainSchedule,
+    TuningProblem,
+    default_bounds,
+    parse_angles,
+    tune,
+    tune_schedule,
+)
+
+TABLE1_15 = np.array([2.221e-3, 1.808e-6, 8.251e-4, 9.025e-2, 1.687e-5, 1.637e-3])
+CASE4 = np.array([78.9624, 2522.41, 1.0407, 50.7922, 1622.53, 0.6741])
+
+
+def continuous_step_info(gains, plant):
+    """python-control reference: the continuous parallel-PID loop's step metrics."""
+    kp, ki, kd = gains
+    k, a = plant
+    g = ct.tf([k], [1, a, 0])
+    c = ct.tf([kd, kp, ki], [1, 0])
+    return ct.step_info(ct.feedback(g * c, 1), T=np.linspace(0, 10, 200001))
+
+
+def test_default_bounds_contain_the_papers_gains():
+    p = TuningProblem.paper(15.0, "none")
+    b = default_bounds(p.system)
+    for gains in (TABLE1_15, CASE4):
+        assert np.all(b.contains(gains[None, :]))
+    assert b.scale[:6] == ("log",) * 6
+
+
+def test_same_seed_same_run_bit_for_bit():
+    p = TuningProblem.paper(15.0, "neural", duration=1.0)
+    kw = {"generations": 3, "n_parents": 8, "n_offspring": 3}
+    a = tune(p, seed=5, **kw)
+    b = tune(p, seed=5, **kw)
+    c = tune(p, seed=6, **kw)
+    assert np.array_equal(a.params, b.params)
+    assert np.array_equal(a.optimization.history.best, b.optimization.history.best)
+    assert not np.array_equal(a.params, c.params)
+
+
+@pytest.fixture(scope="module")
+def tuned_15():
+    """A paper-sized tune at 15 deg without compensator, and the neural one warm-started
+    from it (the default pipeline of `dualaxis tune --baseline`)."""
+    base = tune(TuningProblem.paper(15.0, "none"), seed=1, generations=25)
+    neural = tune(
+        TuningProblem.paper(15.0, "neural"), seed=1, generations=25, warm_start=base.params
+    )
+    return base, neural
+
+
+def test_tuned_gains_meet_the_spec_on_the_continuous_loop(tuned_15):
+    base, _ = tuned_15
+    assert base.spec_met()
+    g = base.params
+    for gains, plant in ((g[:3], (171.2, 13.82)), (g[3:6], (266.15, 12.571))):
+        info = continuous_step_info(gains, plant)
+        assert info["RiseTime"] < 1.2
+        assert info["SettlingTime"] < 2.0
+        assert info["Overshoot"] < 5.0
+        assert abs(info["SteadyStateValue"] - 1.0) < 1e-9
+
+
+def test_neural_design_is_certified_and_reduces_contour_error(tuned_15):
+    base, neural = tuned_15
+    assert neural.certified()
+    c = neural.evaluation.certificate
+    assert c.g1[0] < 1 and c.g2[0] < 1 and c.g3[0] < 1
+    nb, nn = base.evaluation.metrics.contour, neural.evaluation.metrics.contour
+    assert nn["max"][0] < nb["max"][0]
+    assert nn["iae"][0] < nb["iae"][0]
+
+
+def test_result_json_and_design_roundtrip(tuned_15, tmp_path):
+    _, neural = tuned_15
+    d = neural.to_dict()
+    text = json.dumps(d, allow_nan=False)  # strict JSON
+    back = json.loads(text)
+    assert back["seed"] == 1 and back["compensator"] == "neural"
+    assert len(back["history"]["best"]) == back["generations"]
+    assert set(back["spec"]["x"]) >= {"rise_time", "settling_time", "overshoot", "met"}
+    assert back["versions"]["numpy"]
+    f = tmp_path / "design.toml"
+    save_design(neural.design, f)
+    again = load_design(f)
+    np.testing.assert_array_equal(again.params, neural.params)
+
+
+def test_reject_mode_never_returns_an_uncertified_candidate():
+    p = TuningProblem.paper(15.0, "neural", duration=1.0)
+    rng = np.random.default_rng(0)
+    x = p.bounds.to_external(rng.uniform(size=(200, p.bounds.dim)))
+    ok = p.feasible(x)
+    from dualaxis.stability import certify
+
+    cert = certify(p.system, x, p.scenario.theta)
+    assert not np.any(ok & ~cert.paper_certified)
+    loose = TuningProblem.paper(15.0, "neural", fitness=Fitness(constraint="penalty"))
+    assert np.sum(loose.feasible(x)) >= np.sum(ok)
+
+
+def test_gain_schedule_interpolates_log_linearly(tmp_path):
+    g0 = np.array([1.0, 1e-3, 0.1, 2.0, 1e-2, 0.2])
+    g1 = np.array([4.0, 1e-1, 0.4, 8.0, 1e-4, 0.8])
+    s = GainSchedule(np.array([0.0, 30.0]), np.vstack([g0, g1]), np.ones(2), np.ones((2, 2), bool))
+    mid = s.gains_at(math.radians(15.0))
+    np.testing.assert_allclose(mid, np.sqrt(g0 * g1), rtol=1e-12)  # geometric mean
+    np.testing.assert_allclose(s.gains_at(math.radians(-10.0)), g0)  # clamped
+    f = tmp_path / "schedule.json"
+    s.to_json(f)
+    back = GainSchedule.from_json(f)
+    np.testing.assert_allclose(back.gains_at(math.radians(7.0)), s.gains_at(math.radians(7.0)))
+    s.to_csv(tmp_path / "t.csv")
+    rows = (tmp_path / "t.csv").read_text().splitlines()
+    assert rows[0].startswith("angle_deg,kp_x") and len(rows) == 3
+    with pytest.raises(DesignError, match="increase"):
+        GainSchedule(np.array([0.0, 0.0]), np.vstack([g0, g1]), np.ones(2), np.ones((2, 2), bool))
+
+
+def test_schedule_is_the_same_with_one_or_two_workers():
+    kw = {"generations": 2, "n_parents": 6, "n_offspring": 2, "duration": 1.0, "seed": 3}
+    s1, _ = tune_schedule([0.0, 45.0], workers=1, **kw)
+    s2, _ = tune_schedule([0.0, 45.0], workers=2, **kw)
+    np.testing.assert_array_equal(s1.gains, s2.gains)
+
+
+def test_parse_angles():
+    np.testing.assert_allclose(parse_angles("-90:90:15"), np.arange(-90, 91, 15))
+    np.testing.assert_allclose(parse_angles("30,0,15"), [0, 15, 30])
+    for bad in ("a:b:c", "0:90:0", "0,0", "0:400:100"):
+        with pytest.raises(DesignError):
+            parse_angles(bad)
+
+
+def test_bad_tune_options():
+    p = TuningProblem.paper(15.0, "none")
+    with pytest.raises(DesignError, match="seed"):
+        tune(p, seed=-1)
+    with pytest.raises(DesignError, match="generations"):
+        tune(p, generations=0)
+    with pytest.raises(DesignError, match="popsize"):
+        tune(p, optimizer="ep", popsize=10)
+    with pytest.raises(DesignError, match="optimizer"):
+        tune(p, optimizer="nelder-mead")
