@@ -6,8 +6,6 @@ status 2; it never prints a traceback and never leaves a half-written result fil
 
 from __future__ import annotations
 
-import json
-import math
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -17,6 +15,8 @@ from rich.console import Console
 from rich.table import Table
 
 from .errors import DesignError
+from .jsonio import dumps
+from .jsonio import to_jsonable as _clean
 
 app = typer.Typer(
     add_completion=False,
@@ -31,32 +31,6 @@ err_console = Console(stderr=True)
 def _fail(message: str, code: int = 2) -> None:
     err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
-
-
-def _json_default(o):
-    import numpy as np
-
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def _clean(o):
-    """Replace non-finite floats by None so the output is strict JSON."""
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, list | tuple):
-        return [_clean(v) for v in o]
-    return o
-
-
-def dumps(obj) -> str:
-    """Strict JSON (no NaN/Infinity tokens) with numpy values converted."""
-    return json.dumps(_clean(json.loads(json.dumps(obj, default=_json_default))), indent=2)
 
 
 def _fmt(v, scale=1.0, digits=4) -> str:
@@ -165,6 +139,292 @@ def certify(design: DesignArg, json_out: JsonOpt = False) -> None:
     else:
         console.print(f"[bold]{design}[/]")
         _print_stability(_clean(st))
+
+
+# ----------------------------------------------------------------------------- tuning
+
+OptDesign = Annotated[
+    Path | None,
+    typer.Argument(
+        help="Optional TOML design: its platform, sample time, PID forms/filters/limits and "
+        "step size/duration are kept. Without it: the paper's X-Y platform.",
+        show_default=False,
+    ),
+]
+
+
+def _tuning_problem(design: Path | None, angle, compensator, form, paper_fitness, sample_time):
+    from .design import load_design
+    from .fitness import Fitness
+    from .scenarios import StepScenario
+    from .tuning import TuningProblem, default_bounds, make_compensator_structure
+
+    fitness = Fitness.paper() if paper_fitness else Fitness()
+    if design is None:
+        return (
+            TuningProblem.paper(
+                angle,
+                compensator,
+                form=form or "parallel",
+                fitness=fitness,
+                sample_time=sample_time or 1e-3,
+            ),
+            "paper-xy",
+        )
+    d = load_design(design)
+    if not isinstance(d.scenario, StepScenario):
+        raise DesignError(
+            "tuning scores candidates on a step: the design's scenario must be kind = 'step'"
+        )
+    if sample_time is not None or form is not None:
+        raise DesignError(
+            "--sample-time and --form apply without a design file; edit the design instead"
+        )
+    comp = make_compensator_structure(compensator or d.system.compensator.kind)
+    if comp.kind == d.system.compensator.kind:
+        comp = d.system.compensator  # keep its settings (N, hidden, ...)
+    system = d.system.with_compensator(comp)
+    sc = d.scenario
+    scenario = StepScenario(sc.angle_deg if angle is None else angle, sc.amplitude, sc.duration)
+    problem = TuningProblem(system, scenario, default_bounds(system), fitness)
+    return problem, d.platform
+
+
+def _progress_callback(progress, task, total):
+    def cb(rec):
+        progress.update(
+            task,
+            completed=rec.generation,
+            description=f"gen {rec.generation}/{total}  best {rec.best:.6g}  mean {rec.mean:.4g}  σ {rec.sigma:.3g}",
+        )
+
+    return cb
+
+
+def _print_comparison(results: dict) -> None:
+    from .runs import comparison_rows
+
+    t = Table(title="Tuned designs compared (same step, same seed)")
+    t.add_column("")
+    for name in results:
+        t.add_column(name, justify="right")
+    for label, vals in comparison_rows(results):
+        t.add_row(label, *(_fmt(v) for v in vals))
+    err_console.print(t)
+
+
+@app.command()
+def tune(
+    design: OptDesign = None,
+    angle: Annotated[
+        float | None,
+        typer.Option(help="Contour angle θ of the step, degrees (default 15, or the design's)."),
+    ] = None,
+    compensator: Annotated[
+        str | None, typer.Option(help="none | pid | neural (default neural, or the design's).")
+    ] = None,
+    optimizer: Annotated[
+        str, typer.Option(help="ep (the paper's evolutionary programming) | cmaes.")
+    ] = "ep",
+    seed: Annotated[
+        int, typer.Option(help="Seed of every random draw; the same seed repeats the run.")
+    ] = 0,
+    generations: Annotated[int, typer.Option(help="Maximum number of generations.")] = 25,
+    parents: Annotated[int | None, typer.Option(help="EP parents ω_p (paper: 100).")] = None,
+    offspring: Annotated[
+        int | None, typer.Option(help="EP offspring per parent l (paper: 7).")
+    ] = None,
+    popsize: Annotated[int | None, typer.Option(help="CMA-ES population size.")] = None,
+    baseline: Annotated[
+        bool,
+        typer.Option(
+            "--baseline",
+            help="First tune the same problem without compensator, warm-start from it, and print a comparison.",
+        ),
+    ] = False,
+    paper_fitness: Annotated[
+        bool,
+        typer.Option(
+            "--paper-fitness",
+            help="Eqs. 21-23 as printed: no contour-error term, certificate only as the Eq. 22 penalty.",
+        ),
+    ] = False,
+    form: Annotated[
+        str | None, typer.Option(help="PID form without a design file: parallel | pi-d | i-pd.")
+    ] = None,
+    sample_time: Annotated[
+        float | None,
+        typer.Option(help="Controller sample time without a design file, s (default 1e-3)."),
+    ] = None,
+    out: Annotated[
+        Path, typer.Option(help="Output directory (design.toml, result.json, PNG figures).")
+    ] = Path("runs/tune"),
+    json_out: JsonOpt = False,
+) -> None:
+    """Tune PID gains (and compensator parameters) on a step along the line at θ."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .runs import write_tune_run
+    from .tuning import tune as run_tune
+
+    try:
+        comp_kind = compensator
+        if comp_kind is None and design is None:
+            comp_kind = "neural"
+        problem, platform = _tuning_problem(
+            design,
+            15.0 if angle is None and design is None else angle,
+            comp_kind,
+            form,
+            paper_fitness,
+            sample_time,
+        )
+        kind = problem.system.compensator.kind
+        if baseline and kind == "none":
+            raise DesignError(
+                "--baseline compares with the uncompensated design: choose --compensator pid or neural"
+            )
+        common = dict(
+            optimizer=optimizer,
+            seed=seed,
+            generations=generations,
+            n_parents=parents,
+            n_offspring=offspring,
+            popsize=popsize,
+            platform=platform,
+        )
+        jobs = []
+        if baseline:
+            from .compensators import NoCompensator
+            from .tuning import TuningProblem, default_bounds
+
+            plain = problem.system.with_compensator(NoCompensator())
+            base = TuningProblem(plain, problem.scenario, default_bounds(plain), problem.fitness)
+            jobs.append(("baseline", base))
+        jobs.append((kind, problem))
+        runs = {}
+        with Progress(
+            TextColumn("[bold]{task.fields[name]}"),
+            BarColumn(),
+            TextColumn("{task.description}"),
+            TimeElapsedColumn(),
+            console=err_console,
+            transient=False,
+        ) as progress:
+            for name, prob in jobs:
+                task = progress.add_task(
+                    "", total=generations, name=f"{name} θ={prob.scenario.angle_deg:g}°"
+                )
+                warm = None
+                if name != "baseline" and "baseline" in runs:
+                    warm = runs["baseline"].params[:6]
+                runs[name] = run_tune(
+                    prob,
+                    callback=_progress_callback(progress, task, generations),
+                    warm_start=warm,
+                    **common,
+                )
+        result = write_tune_run(out, runs)
+    except DesignError as exc:
+        _fail(str(exc))
+    main_run = runs[list(runs)[-1]]
+    if main_run.problem.system.compensator.n_params and not main_run.certified():
+        err_console.print(
+            "[bold red]WARNING:[/] the tuned design does NOT pass its stability certificate "
+            "(g1, g2, g3 < 1); see stability in result.json",
+            highlight=False,
+        )
+    if baseline:
+        _print_comparison({n: r.to_dict() for n, r in runs.items()})
+    err_console.print(
+        f"wrote {out}/design.toml, result.json, step_x.png, step_y.png, contour_error.png, fitness.png"
+    )
+    if json_out:
+        typer.echo(dumps(result))
+
+
+@app.command()
+def schedule(
+    angles: Annotated[
+        str, typer.Option(help="start:stop:step (inclusive) or a comma list, degrees.")
+    ] = "-90:90:15",
+    compensator: Annotated[str, typer.Option(help="none | pid | neural.")] = "none",
+    optimizer: Annotated[str, typer.Option(help="ep | cmaes.")] = "ep",
+    seed: Annotated[int, typer.Option(help="Seed; each angle gets its own derived seed.")] = 0,
+    generations: Annotated[int, typer.Option(help="Maximum generations per angle.")] = 25,
+    parents: Annotated[int | None, typer.Option(help="EP parents ω_p (paper: 100).")] = None,
+    offspring: Annotated[
+        int | None, typer.Option(help="EP offspring per parent l (paper: 7).")
+    ] = None,
+    popsize: Annotated[int | None, typer.Option(help="CMA-ES population size.")] = None,
+    workers: Annotated[int, typer.Option(help="Worker processes (one angle each at a time).")] = 2,
+    paper_fitness: Annotated[
+        bool, typer.Option("--paper-fitness", help="Eqs. 21-23 as printed.")
+    ] = False,
+    form: Annotated[str, typer.Option(help="PID form: parallel | pi-d | i-pd.")] = "parallel",
+    out: Annotated[
+        Path,
+        typer.Option(
+            help="Output directory (table1.csv, schedule.json, results.json, schedule.png)."
+        ),
+    ] = Path("runs/schedule"),
+    json_out: JsonOpt = False,
+) -> None:
+    """Tune every angle and write the gain schedule (the paper's Table 1)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .fitness import Fitness
+    from .runs import write_schedule_run
+    from .tuning import parse_angles, tune_schedule
+
+    try:
+        grid = parse_angles(angles)
+        with Progress(
+            TextColumn("[bold]schedule"),
+            BarColumn(),
+            TextColumn("{task.description}"),
+            TimeElapsedColumn(),
+            console=err_console,
+        ) as progress:
+            task = progress.add_task(f"0/{grid.size} angles", total=grid.size)
+
+            def cb(angle, res):
+                progress.advance(task)
+                progress.update(
+                    task,
+                    description=f"θ={angle:g}° Ō={res['fitness']['O_bar']:.6g} spec {'met' if res['spec']['met'] else 'NOT met'}",
+                )
+
+            sched, results = tune_schedule(
+                grid,
+                compensator=compensator,
+                optimizer=optimizer,
+                seed=seed,
+                generations=generations,
+                n_parents=parents,
+                n_offspring=offspring,
+                popsize=popsize,
+                form=form,
+                fitness=Fitness.paper() if paper_fitness else Fitness(),
+                workers=workers,
+                progress=cb,
+            )
+        write_schedule_run(out, sched, results)
+    except DesignError as exc:
+        _fail(str(exc))
+    t = Table(title="Gain schedule (Table 1)")
+    for c in ("θ (deg)", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y", "Ō", "spec x", "spec y"):
+        t.add_column(c, justify="right")
+    for a, g, f, m in zip(
+        sched.angles_deg, sched.gains, sched.fitness, sched.spec_met, strict=True
+    ):
+        t.add_row(
+            f"{a:g}", *(f"{v:.4g}" for v in g), f"{f:.5g}", _fmt(bool(m[0])), _fmt(bool(m[1]))
+        )
+    err_console.print(t)
+    err_console.print(f"wrote {out}/table1.csv, schedule.json, results.json, schedule.png")
+    if json_out:
+        typer.echo(dumps(sched.to_dict()))
 
 
 def main() -> None:

@@ -1,0 +1,119 @@
+"""End-to-end checks of the ``dualaxis`` command as a user meets it (a real subprocess)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+
+
+def run(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "dualaxis.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
+
+
+def test_evaluate_json_has_the_documented_keys():
+    p = run("evaluate", EXAMPLES / "paper-15deg.toml", "--json")
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)  # strict JSON: no NaN / Infinity tokens
+    for axis in ("x", "y"):
+        for key in ("rise_time", "settling_time", "overshoot", "steady_state_error"):
+            assert key in res["axes"][axis]
+    assert set(res["contour_error"]) >= {"max", "rms", "iae"}
+    assert "cross_covariance" in res
+    assert set(res["stability"]) >= {
+        "nominal_stable",
+        "hinf_x",
+        "hinf_y",
+        "gamma_c",
+        "g1",
+        "g2",
+        "g3",
+        "loop_gain",
+    }
+    # the printed Table 1 gains are far too slow for a 3 s step: the axis does not
+    # reach 90 % and the report says so with null, not with a made-up number
+    assert res["axes"]["x"]["rise_time"] is None
+    assert res["axes"]["x"]["steady_state_error"] > 0.5
+
+
+def test_evaluate_table_output_and_certify():
+    p = run("evaluate", EXAMPLES / "polisher-case4-pid.toml")
+    assert p.returncode == 0, p.stderr
+    assert "Axis step metrics" in p.stdout and "Stability certificate" in p.stdout
+    p = run("certify", EXAMPLES / "polisher-case4-pid.toml", "--json")
+    assert p.returncode == 0, p.stderr
+    st = json.loads(p.stdout)["stability"]
+    assert st["nominal_stable"] is True
+
+
+def test_evaluate_arc_reports_true_contour_error():
+    p = run("evaluate", EXAMPLES / "neural-arc.toml", "--json")
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    true, eq1 = res["true_contour_error"], res["contour_error"]
+    assert 0 < true["rms"] <= true["max"] and 0 < eq1["rms"] <= eq1["max"]
+    # The two measure different things: past the end of an open arc the axes overshoot
+    # along the tangent, which is off the path (true error) but on the tangent line (Eq. 1).
+
+
+def _variant(tmp_path, old, new):
+    text = (EXAMPLES / "paper-15deg.toml").read_text().replace(old, new, 1)
+    f = tmp_path / "d.toml"
+    f.write_text(text)
+    return f
+
+
+@pytest.mark.parametrize(
+    "old,new,msg",
+    [
+        ("kp = 2.221e-3", "kp = nan", "controller.x.kp must be finite"),
+        ("sample_time = 1e-4", "sample_time = 0.0", "sample_time must be positive"),
+        ('kind = "none"', 'kind = "magic"', "compensator.kind"),
+        ("angle_deg = 15.0", "angel_deg = 15.0", "unknown key"),
+        ('platform = "paper-xy"', 'platform = "paper-xyz"', "not a preset"),
+        ("[controller.x]", "[controller.x]\nwat = 1", "controller.x.wat"),
+        ("platform = ", "platform = [", "not valid TOML"),
+    ],
+)
+def test_bad_input_gives_one_clear_line(tmp_path, old, new, msg):
+    f = _variant(tmp_path, old, new)
+    for cmd in ("evaluate", "certify"):
+        p = run(cmd, f, "--json")
+        assert p.returncode == 2
+        assert p.stdout == ""
+        assert "Traceback" not in p.stderr
+        assert msg in " ".join(p.stderr.split())
+        assert len(p.stderr.strip().splitlines()) <= 3  # one message (rich may wrap it)
+
+
+def test_improper_plant_and_missing_file(tmp_path):
+    text = (
+        (EXAMPLES / "neural-arc.toml").read_text().replace("num = [171.2]", "num = [1.0, 2.0, 3.0]")
+    )
+    f = tmp_path / "improper.toml"
+    f.write_text(text)
+    p = run("evaluate", f)
+    assert p.returncode == 2 and "not strictly proper" in p.stderr and "Traceback" not in p.stderr
+    p = run("evaluate", tmp_path / "missing.toml")
+    assert p.returncode == 2 and "does not exist" in p.stderr
+
+
+def test_unstable_gains_are_refused_clearly(tmp_path):
+    # ki far above what kp and kd can hold: Routh-Hurwitz fails for the X loop
+    f = _variant(tmp_path, "ki = 1.808e-6", "ki = 10.0")
+    p = run("evaluate", f)
+    assert p.returncode == 2
+    assert "do not stabilise" in p.stderr and "Traceback" not in p.stderr
+    p = run("certify", f, "--json")
+    assert p.returncode == 0
+    assert json.loads(p.stdout)["stability"]["nominal_stable"] is False
