@@ -117,3 +117,103 @@ def test_unstable_gains_are_refused_clearly(tmp_path):
     p = run("certify", f, "--json")
     assert p.returncode == 0
     assert json.loads(p.stdout)["stability"]["nominal_stable"] is False
+
+
+def test_tune_writes_a_complete_run_directory(tmp_path):
+    out = tmp_path / "run"
+    p = run(
+        "tune",
+        "--compensator",
+        "neural",
+        "--baseline",
+        "--generations",
+        "3",
+        "--parents",
+        "8",
+        "--offspring",
+        "3",
+        "--seed",
+        "2",
+        "--out",
+        out,
+        "--json",
+    )
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    for f in (
+        "design.toml",
+        "result.json",
+        "step_x.png",
+        "step_y.png",
+        "contour_error.png",
+        "fitness.png",
+        "baseline/design.toml",
+        "baseline/result.json",
+    ):
+        assert (out / f).is_file(), f
+    saved = json.loads((out / "result.json").read_text())
+    assert saved == res
+    assert res["seed"] == 2 and res["compensator"] == "neural"
+    assert {
+        "params",
+        "fitness",
+        "axes",
+        "contour_error",
+        "spec",
+        "stability",
+        "history",
+        "settings",
+        "versions",
+        "run_time",
+    } <= set(res)
+    assert "Tuned designs compared" in p.stderr
+    # the tuned design is accepted by evaluate as it is
+    p2 = run("evaluate", out / "design.toml", "--json")
+    assert p2.returncode == 0, p2.stderr
+    ev = json.loads(p2.stdout)
+    assert ev["contour_error"]["max"] == pytest.approx(res["contour_error"]["max"], rel=1e-9)
+
+
+def test_tune_refuses_impossible_options_without_writing(tmp_path):
+    out = tmp_path / "never"
+    for args, msg in (
+        (("--optimizer", "simplex"), "optimizer"),
+        (("--compensator", "fuzzy"), "compensator"),
+        (("--generations", "0"), "generations"),
+        (("--optimizer", "ep", "--popsize", "9"), "popsize"),
+        (("--compensator", "none", "--baseline"), "--baseline"),
+        (("--seed", "-3"), "seed"),
+    ):
+        p = run("tune", *args, "--out", out)
+        assert p.returncode == 2, (args, p.stderr)
+        assert msg in p.stderr and "Traceback" not in p.stderr
+        assert not out.exists()
+
+
+def test_schedule_writes_table1_and_schedule(tmp_path):
+    out = tmp_path / "sched"
+    p = run(
+        "schedule",
+        "--angles",
+        "0,45,90",
+        "--generations",
+        "2",
+        "--parents",
+        "6",
+        "--offspring",
+        "2",
+        "--workers",
+        "2",
+        "--out",
+        out,
+        "--json",
+    )
+    assert p.returncode == 0, p.stderr
+    rows = (out / "table1.csv").read_text().splitlines()
+    assert rows[0].split(",")[:7] == ["angle_deg", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y"]
+    assert len(rows) == 4
+    sched = json.loads((out / "schedule.json").read_text())
+    assert sched["angles_deg"] == [0.0, 45.0, 90.0] and len(sched["gains"]) == 3
+    assert (out / "schedule.png").is_file() and (out / "results.json").is_file()
+    p = run("schedule", "--angles", "0:90:0", "--out", out)
+    assert p.returncode == 2 and "angles" in p.stderr

@@ -234,18 +234,23 @@ def initial_population(
         u_ws = np.clip(b.to_internal(x0[None, :])[0], 0.0, 1.0)
         first = x0[None, :][problem.feasible(x0[None, :])]
     out = first
+    fraction = compensator_fraction
     for _ in range(100):
         u = rng.uniform(size=(4 * n, b.dim))
         if warm_start is not None:
             u[:, :pid_dims] = reflect_unit(
                 u_ws[:pid_dims] + warm_spread * rng.standard_normal((4 * n, pid_dims))
             )
-        spread = compensator_fraction * (u[:, pid_dims:] - 0.5)
+        spread = fraction * (u[:, pid_dims:] - 0.5)
         u[:, pid_dims:] = np.clip(u0[pid_dims:] + spread, 0.0, 1.0)
         x = np.clip(b.to_external(u), b.lower, b.upper)
-        out = np.vstack([out, x[problem.feasible(x)]])
+        ok = problem.feasible(x)
+        out = np.vstack([out, x[ok]])
         if out.shape[0] >= n:
             return out[:n]
+        if np.mean(ok) < 0.25:
+            # Poor PID gains leave the certificate little room: shrink the network.
+            fraction *= 0.5
     raise DesignError(
         "could not draw an initial population: almost no point of the search box "
         "stabilises the nominal loops (and passes the certificate); narrow the PID bounds"
