@@ -17,8 +17,10 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(VENV)/.installed $@
 
+# The main job: tune the paper's X-Y platform at 15 deg without and with the neural
+# compensator (warm-started from the first) and print the comparison table.
 demo: $(VENV)/.installed
-	$(BIN)/dualaxis evaluate examples/paper-15deg.toml
+	$(BIN)/dualaxis tune --angle 15 --compensator neural --baseline --seed 1 --out runs/demo
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check .
