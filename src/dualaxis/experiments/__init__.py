@@ -1,0 +1,49 @@
+"""The paper's experiments (Section 4) as data plus small functions.
+
+Each case is a function of a :class:`Settings` (presets :meth:`Settings.full`,
+:meth:`Settings.quick`, :meth:`Settings.tiny`; change any knob with
+:meth:`Settings.with_`) that returns a :class:`CaseResult` — text, tables, figures and the
+paper's claims with our verdicts. :func:`reproduce` runs them all;
+:func:`dualaxis.report.write_report` writes the report::
+
+    from dualaxis.experiments import Settings, reproduce
+    from dualaxis.report import write_report
+
+    rep = reproduce(Settings.quick(seed=1))
+    write_report(rep, "out/")
+
+The building blocks work on other plants or settings too, for example
+``case1.check_printed_table1(settings, forms=("pi-d",))``,
+``case3.track(system, params, reference, schedule, path)`` or
+``case4.tune_compensator(settings, system, seed)``.
+"""
+
+from __future__ import annotations
+
+from . import case1, case2, case3, case4, paper
+from .case1 import run_case1
+from .case2 import run_case2
+from .case3 import run_case3
+from .case4 import run_case4
+from .common import VERDICTS, CaseResult, Claim, FigureItem, Settings, Table
+from .reproduce import Reproduction, reproduce
+
+__all__ = [
+    "VERDICTS",
+    "CaseResult",
+    "Claim",
+    "FigureItem",
+    "Reproduction",
+    "Settings",
+    "Table",
+    "case1",
+    "case2",
+    "case3",
+    "case4",
+    "paper",
+    "reproduce",
+    "run_case1",
+    "run_case2",
+    "run_case3",
+    "run_case4",
+]
