@@ -21,6 +21,7 @@ import base64
 import html
 import io
 import json
+import math
 import os
 import re
 import shutil
@@ -54,6 +55,10 @@ def _short(v, limit: int = 160) -> str:
 
 def _round(o):
     if isinstance(o, float):
+        if math.isnan(o):
+            return "—"
+        if math.isinf(o):
+            return "∞" if o > 0 else "−∞"
         return float(f"{o:.4g}")
     if isinstance(o, dict):
         return {k: _round(v) for k, v in o.items()}

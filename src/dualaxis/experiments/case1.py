@@ -29,6 +29,7 @@ from ..controllers import FORMS, PIDStructure
 from ..kernel import run, run_metrics
 from ..plants import platform_preset
 from ..scenarios import StepScenario
+from ..stability import nominal_stable
 from ..system import DualAxisSystem
 from .common import (
     CaseResult,
@@ -161,7 +162,8 @@ def scale_scan(settings: Settings, *, forms=tuple(FORMS), angles=None) -> list[d
                 m = run_metrics(system, pop, sc)
                 v = SPEC_XY.verdicts(m, sc.amplitude)[ax]
                 am = getattr(m, ax)
-                met = np.asarray(v["met"], bool)
+                stable = np.all(nominal_stable(system, pop), axis=1)
+                met = np.asarray(v["met"], bool) & stable
                 ok = factors[met]
                 out.append(
                     {
@@ -171,6 +173,7 @@ def scale_scan(settings: Settings, *, forms=tuple(FORMS), angles=None) -> list[d
                         "commanded": bool(am.commanded[0]),
                         "factors": factors,
                         "met": met,
+                        "stable": stable,
                         "rise_time": am.rise_time,
                         "settling_time": am.settling_time,
                         "overshoot": am.overshoot,
@@ -665,8 +668,8 @@ def _text(settings, printed, scan, sched, results) -> list[str]:
     paras = [
         "**Printed Table 1.** Each row was simulated on the printed plants at "
         f"{1 / settings.sample_time:g} Hz for a 1 m step along its angle "
-        f"({settings.step_duration:g} s), in each PID form. The Y gains behave as a fast, "
-        "well-damped loop, but the X gains make the X loop far too slow: for 15° its "
+        f"({settings.step_duration:g} s), in each PID form. The Y gains give a well-damped loop "
+        "that rises in about 1 s, but the X gains make the X loop far too slow: for 15° its "
         "characteristic polynomial is s³ + 13.96 s² + 0.380 s + 3.1e-4.",
     ]
     if r15 is not None:
@@ -833,8 +836,11 @@ def _figures(settings, sched, results, scan) -> list[FigureItem]:
             ax = axes[0][col]
             for r in sub:
                 y = np.asarray(r[key], float)
-                y = np.where(np.isfinite(y), y, np.nan)
-                ax.loglog(r["factors"], np.maximum(y, 1e-9), label=r["form"])
+                y = np.where(np.isfinite(y) & r["stable"], y, np.nan)
+                if key == "overshoot":
+                    ax.semilogx(r["factors"], y, label=r["form"])
+                else:
+                    ax.loglog(r["factors"], y, label=r["form"])
             ax.axhline(limit, color="C3", ls="--", lw=0.8, label="specification")
             ax.axvline(UNIT_FACTOR, color="0.3", ls=":", lw=0.8, label="×1000")
             ax.set_xlabel("scale factor on the printed X gains")
@@ -846,7 +852,8 @@ def _figures(settings, sched, results, scan) -> list[FigureItem]:
                 "case1_unit_scan",
                 f"Unit check: X-axis step metrics at θ = {a:g}° against a scale factor on the printed X gains",
                 fig,
-                "A rise time missing from the plot means 90 % was not reached within the step.",
+                "A rise time missing from the plot means 90 % was not reached within the step; "
+                "factors at which the sampled loop is unstable are left out.",
             )
         )
     return figs

@@ -73,9 +73,19 @@ _DESIGN_LABELS = {
 }
 
 
-def tune_case2(settings: Settings, progress: Progress = _no_progress, *, fitness=None, label=""):
+def tune_case2(
+    settings: Settings,
+    progress: Progress = _no_progress,
+    *,
+    fitness=None,
+    label="",
+    warm_start: np.ndarray | None = None,
+):
     """EP on all 16 parameters (six PID gains, ten network weights) at ``case2_angle``,
-    with ``fitness`` (default ``settings.fitness``).
+    with ``fitness`` (default ``settings.fitness``). ``warm_start``: six PID gains (our
+    Case 1 design) around which the initial PID gains are drawn, the first parent being
+    that design with the network near zero — so the search starts from the
+    uncompensated design that Table 2 compares with.
 
     Returns the :class:`dualaxis.tuning.TuneResult`.
     """
@@ -106,6 +116,7 @@ def tune_case2(settings: Settings, progress: Progress = _no_progress, *, fitness
         n_offspring=settings.case2_offspring if ep else None,
         popsize=None if ep else settings.case2_parents * settings.case2_offspring,
         callback=cb,
+        warm_start=warm_start,
     )
 
 
@@ -132,10 +143,15 @@ def run_case2(
     ``settings.fitness`` (``settings.alt_fitness``)."""
     t0 = time.perf_counter()
     a = settings.case2_angle
-    res2 = tuned if tuned is not None else tune_case2(settings, progress)
+    warm = np.asarray(case1_gains, float)
+    res2 = tuned if tuned is not None else tune_case2(settings, progress, warm_start=warm)
     if tuned_alt is None and settings.alt_fitness is not None:
         tuned_alt = tune_case2(
-            settings, progress, fitness=settings.alt_fitness, label=" (project fitness)"
+            settings,
+            progress,
+            fitness=settings.alt_fitness,
+            label=" (project fitness)",
+            warm_start=warm,
         )
     none_sys = xy_system(settings.form, settings.sample_time)
     nn_sys = res2.problem.system
@@ -249,33 +265,50 @@ def _claims(settings, values, res2) -> list[Claim]:
                 ),
             )
         )
-    better = []
-    for key, *_ in _ROWS[:4]:
+    # Improved: at least 10 % smaller with the compensator. "Nothing to improve": both
+    # already below a floor (1 µm, 0.01 %) — then the claimed improvement cannot show.
+    floors = {"m": 1e-6, "%": 0.01}
+    status = {}
+    for key, _, unit, _ in _ROWS[:4]:
         w, n = values["ours_neural"][key], values["ours_none"][key]
-        better.append(bool(w <= n * 1.0 + 1e-12))
+        if w <= 0.9 * n:
+            status[key] = "improved"
+        elif w <= floors[unit] and n <= floors[unit]:
+            status[key] = "nothing to improve"
+        else:
+            status[key] = "not improved"
+    n_imp = sum(v == "improved" for v in status.values())
+    n_zero = sum(v == "nothing to improve" for v in status.values())
     claims.append(
         Claim(
             id="table2.improvement",
             claim="The neural compensator improves steady-state error and overshoot on both axes over "
             "the uncompensated design (Table 2, 'performance ... better than the system without').",
             paper="all four measures smaller with the compensator",
-            ours={k: [values["ours_none"][k], values["ours_neural"][k]] for k, *_ in _ROWS[:4]}
+            ours={
+                k: {
+                    "without": values["ours_none"][k],
+                    "with": values["ours_neural"][k],
+                    "status": v,
+                }
+                for k, v in status.items()
+            }
             | {
                 "contour_max_um": [
                     values["ours_none"]["contour_max"],
                     values["ours_neural"]["contour_max"],
                 ]
             },
-            verdict="reproduced" if all(better) else "not reproduced",
-            reason=f"Our with-compensator design is no worse on {sum(better)} of the 4 measures "
-            f"(contour error max {fmt(values['ours_none']['contour_max'])} → "
-            f"{fmt(values['ours_neural']['contour_max'])} µm"
+            verdict="reproduced" if n_imp == 4 else "not reproduced",
+            reason=f"With the paper's fitness our network improves {n_imp} of the 4 measures by at "
+            f"least 10 % ({n_zero} were already below 1 µm / 0.01 % without it); contour error max "
+            f"{fmt(values['ours_none']['contour_max'])} → {fmt(values['ours_neural']['contour_max'])} µm"
             + (
-                f"; with the project's fitness {fmt(values['ours_neural_alt']['contour_max'])} µm"
+                f" (project fitness: {fmt(values['ours_neural_alt']['contour_max'])} µm)"
                 if "ours_neural_alt" in values
                 else ""
             )
-            + ").",
+            + ".",
         )
     )
     h = res2.optimization.history

@@ -151,9 +151,12 @@ def run_case3(
     commanded: np.ndarray,
     neural_system,
     neural_params: np.ndarray,
+    alt: tuple | None = None,
 ) -> CaseResult:
     """Run Case 3 with our Case 1 ``schedule`` (and its ``commanded`` flags ``(n, 2)``) and
-    our Case 2 network (``neural_system``, its full parameter vector ``neural_params``)."""
+    our Case 2 network (``neural_system``, its full parameter vector ``neural_params``);
+    ``alt``: optionally a second ``(system, params)`` network (tuned with the project's
+    fitness), reported beside it."""
     t0 = time.perf_counter()
     h = settings.sample_time
     # Gains of an axis that the tuning move did not command are meaningful only when the
@@ -167,7 +170,9 @@ def run_case3(
     p_none = np.zeros(6)
     p_nn = np.asarray(neural_params, float)
     designs = {"without": (none_sys, p_none), "with neural": (nn_sys, p_nn)}
-    total = 3 * 2 + 2 * len(settings.feed_sweep)
+    if alt is not None:
+        designs[ALT] = (alt[0], np.asarray(alt[1], float))
+    total = len(designs) * (3 + len(settings.feed_sweep))
     step = [0]
 
     def tick():
@@ -197,6 +202,8 @@ def run_case3(
         sweep.append(row)
 
     cert = _certify_along(settings, sched, nn_sys, p_nn)
+    if alt is not None:
+        cert += [{**r, "network": ALT} for r in _certify_along(settings, sched, *designs[ALT])]
     out = CaseResult(key="case3", title="Case 3 — curve tracking with scheduled gains (Figs. 8-9)")
     out.tables += [_table_runs(runs), _table_sweep(sweep), _table_cert(cert)]
     out.claims += _claims(settings, runs, sweep)
@@ -221,6 +228,10 @@ def run_case3(
     return out
 
 
+#: Label of the network tuned with the project's fitness.
+ALT = "with neural (project fitness)"
+
+
 def _certify_along(settings, sched, nn_sys, p_nn) -> list[dict]:
     """Certificates of the neural design at tangent angles along the curve (frozen gains)."""
     rows = []
@@ -231,6 +242,7 @@ def _certify_along(settings, sched, nn_sys, p_nn) -> list[dict]:
         c = certify(nn_sys, p, th)
         rows.append(
             {
+                "network": "with neural",
                 "angle_deg": float(a),
                 "nominal_stable": bool(c.nominal_stable[0]),
                 "g1": float(c.g1[0]),
@@ -283,28 +295,17 @@ def _table_runs(runs) -> Table:
 
 
 def _table_sweep(sweep) -> Table:
-    rows = []
-    for r in sweep:
-        rows.append(
-            [
-                r["feed"] * 1e3,
-                *(
-                    _um(r[k][m])
-                    for k in ("without", "with neural")
-                    for m in ("eq1_max", "true_max")
-                ),
-            ]
-        )
+    keys = [k for k in ("without", "with neural", ALT) if k in sweep[0]]
+    rows = [
+        [r["feed"] * 1e3, *(_um(r[k][m]) for k in keys for m in ("eq1_max", "true_max"))]
+        for r in sweep
+    ]
+    short = {"without": "without", "with neural": "neural", ALT: "neural_project_fitness"}
     return Table(
         name="case3_feed_sweep",
         title="Case 3 maximum contour error against feed (µm)",
-        columns=[
-            "feed_mm_s",
-            "without_eq1_max_um",
-            "without_true_max_um",
-            "neural_eq1_max_um",
-            "neural_true_max_um",
-        ],
+        columns=["feed_mm_s"]
+        + [f"{short[k]}_{m}_um" for k in keys for m in ("eq1_max", "true_max")],
         rows=rows,
     )
 
@@ -347,6 +348,7 @@ def _claims(settings, runs, sweep) -> list[Claim]:
                 "true_max_um": nn["true_max"] * 1e6,
                 "curve": where,
                 "feed_for_13um_mm_s": None if f13 is None or math.isinf(f13) else f13 * 1e3,
+                "true_max_um_project_fitness": c[ALT]["true_max"] * 1e6 if ALT in c else None,
             },
             verdict="not reproducible from the printed data",
             reason=f"The error scales with the curve's size and speed, which are not printed; at {where} "
@@ -354,6 +356,12 @@ def _claims(settings, runs, sweep) -> list[Claim]:
         )
     ]
     ratio = nn["true_max"] / no["true_max"] if no["true_max"] > 0 else math.nan
+    alt_ratio = c[ALT]["true_max"] / no["true_max"] if ALT in c and no["true_max"] > 0 else None
+    alt_txt = (
+        ""
+        if alt_ratio is None
+        else f"; the network tuned with the project's fitness gives {fmt(alt_ratio)} times"
+    )
     claims.append(
         Claim(
             id="case3.improvement",
@@ -365,10 +373,12 @@ def _claims(settings, runs, sweep) -> list[Claim]:
                 "eq1_max_um_without": no["eq1_max"] * 1e6,
                 "eq1_max_um_with": nn["eq1_max"] * 1e6,
                 "ratio_true_max": ratio,
+                "ratio_true_max_project_fitness": alt_ratio,
             },
             verdict="reproduced" if ratio <= 0.9 else "not reproduced",
-            reason=f"With the compensator the true maximum contour error is {fmt(ratio)} times the "
-            "uncompensated one (we call at least a 10 % reduction an improvement).",
+            reason=f"With the Case 2 network (paper's fitness) the true maximum contour error is "
+            f"{fmt(ratio)} times the uncompensated one{alt_txt} (we call at least a 10 % reduction "
+            "an improvement).",
         )
     )
     for case, label in (("x_fixed", "X"), ("y_fixed", "Y")):
@@ -385,6 +395,9 @@ def _claims(settings, runs, sweep) -> list[Claim]:
                     "eq1_max_um_without": w["eq1_max"] * 1e6,
                     "true_max_um_with": v["true_max"] * 1e6,
                     "true_max_um_without": w["true_max"] * 1e6,
+                    "eq1_max_um_project_fitness": runs[case][ALT]["eq1_max"] * 1e6
+                    if ALT in runs[case]
+                    else None,
                 },
                 verdict="not reproducible from the printed data",
                 reason=f"Neither the curve's size and speed nor what 'fixed' means is printed; reading it as "
@@ -397,8 +410,9 @@ def _claims(settings, runs, sweep) -> list[Claim]:
 
 def _text(settings, runs, cert) -> list[str]:
     c = runs["curve"]
-    ok = all(r["paper_certified"] for r in cert)
-    ok_loop = all(r["loop_certified"] for r in cert)
+    main = [r for r in cert if r["network"] == "with neural"]
+    ok = all(r["paper_certified"] for r in main)
+    ok_loop = all(r["loop_certified"] for r in main)
     return [
         f"Curve: quarter circle of radius {settings.arc_radius * 1e3:g} mm from (0, 0), tangent −90° → 0°, "
         f"feed {settings.arc_feed * 1e3:g} mm/s, then {settings.arc_dwell:g} s at rest; sampled at "
@@ -414,6 +428,11 @@ def _text(settings, runs, cert) -> list[str]:
     ]
 
 
+def _styles(runs) -> list[tuple[str, str]]:
+    some = next(iter(runs.values()))
+    return [(k, s) for k, s in (("without", "--"), ("with neural", "-"), (ALT, ":")) if k in some]
+
+
 def _figures(settings, sc, ref, runs, sweep, sched) -> list[FigureItem]:
     from .plotting import new_figure
 
@@ -422,7 +441,7 @@ def _figures(settings, sc, ref, runs, sweep, sched) -> list[FigureItem]:
     fig, axes = new_figure(1, 3, size=(15, 4.3))
     ax = axes[0][0]
     ax.plot(ref.x * 1e3, ref.y * 1e3, "k-", lw=2.5, alpha=0.3, label="desired")
-    for k, style in (("without", "--"), ("with neural", "-")):
+    for k, style in _styles(runs):
         r = c[k]["result"]
         ax.plot(r.x[0] * 1e3, r.y[0] * 1e3, style, lw=1, label=f"actual, {k}")
     ax.set_xlabel("X (mm)")
@@ -434,7 +453,7 @@ def _figures(settings, sc, ref, runs, sweep, sched) -> list[FigureItem]:
         (("true", "true contour error (µm)"), ("eq1", "Eq. 1 contour error |ε| (µm)")), start=1
     ):
         ax = axes[0][col]
-        for k, style in (("without", "--"), ("with neural", "-")):
+        for k, style in _styles(runs):
             r = c[k]["result"]
             y = c[k]["true"] if key == "true" else np.abs(r.contour_error[0])
             ax.plot(r.t, y * 1e6, style, label=k)
@@ -458,7 +477,7 @@ def _figures(settings, sc, ref, runs, sweep, sched) -> list[FigureItem]:
         (("x_fixed", "(a) X fixed, Y moves", 3.3), ("y_fixed", "(b) Y fixed, X moves", 5.0))
     ):
         ax = axes[0][col]
-        for k, style in (("without", "--"), ("with neural", "-")):
+        for k, style in _styles(runs):
             r = runs[case][k]["result"]
             ax.plot(r.t, r.contour_error[0] * 1e6, style, label=k)
         ax.axhline(lim, color="C3", ls=":", lw=1, label=f"paper: {lim:g} µm")
@@ -481,7 +500,7 @@ def _figures(settings, sc, ref, runs, sweep, sched) -> list[FigureItem]:
         fig, axes = new_figure(1, 1, size=(6.5, 4.3))
         ax = axes[0][0]
         f = np.array([r["feed"] for r in sweep]) * 1e3
-        for k, style in (("without", "--"), ("with neural", "-")):
+        for k, style in _styles(runs):
             ax.loglog(f, [r[k]["true_max"] * 1e6 for r in sweep], style + "o", label=f"{k}, true")
             ax.loglog(f, [r[k]["eq1_max"] * 1e6 for r in sweep], style + "x", label=f"{k}, Eq. 1")
         ax.axhline(13.0, color="C3", ls=":", label="paper: 13 µm")

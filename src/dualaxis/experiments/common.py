@@ -174,12 +174,12 @@ class Settings:
         base = cls(
             label="quick",
             case1_angles=(-90.0, -60.0, -30.0, 0.0, 15.0, 45.0, 90.0),
-            case1_generations=8,
-            case1_parents=20,
+            case1_generations=10,
+            case1_parents=30,
             scale_exponents=(0.0, 5.0, 21),
-            case2_generations=10,
+            case2_generations=15,
             feed_sweep=(0.002, 0.01, 0.05),
-            case4_generations=8,
+            case4_generations=10,
             case4_angles=(-90.0, -60.0, -30.0, 0.0, 30.0, 60.0, 90.0),
         )
         return replace(base, **changes)

@@ -87,8 +87,14 @@ def reproduce(settings: Settings | None = None, progress: Progress = _no_progres
         case1 = run_case1(s, progress, tuned=(sched, results))
         angles = [float(a) for a in sched.angles_deg]
         i = angles.index(float(s.case2_angle))
-        r2 = tune_case2(s, progress)
-        case2 = run_case2(s, progress, case1_gains=np.asarray(sched.gains)[i], tuned=r2)
+        g = np.asarray(sched.gains)[i]
+        r2 = tune_case2(s, progress, warm_start=g)
+        r2_alt = None
+        if s.alt_fitness is not None:
+            r2_alt = tune_case2(
+                s, progress, fitness=s.alt_fitness, label=" (project fitness)", warm_start=g
+            )
+        case2 = run_case2(s, progress, case1_gains=g, tuned=r2, tuned_alt=r2_alt)
         commanded = np.array(
             [[r["axes"]["x"]["commanded"], r["axes"]["y"]["commanded"]] for r in results], bool
         )
@@ -99,6 +105,7 @@ def reproduce(settings: Settings | None = None, progress: Progress = _no_progres
             commanded=commanded,
             neural_system=r2.problem.system,
             neural_params=r2.params,
+            alt=None if r2_alt is None else (r2_alt.problem.system, r2_alt.params),
         )
         case4 = run_case4(s, progress)
     return Reproduction(
