@@ -710,6 +710,23 @@ def _text(settings, printed, scan, sched, results) -> list[str]:
             "Table 1 implies."
         )
     )
+    rises = [
+        r["axes"][ax]["rise_time"]
+        for r in results
+        for ax in ("x", "y")
+        if r["axes"][ax]["commanded"] and r["axes"][ax]["rise_time"] is not None
+    ]
+    n_met = sum(bool(r["spec"]["met"]) for r in results)
+    if rises:
+        paras.append(
+            f"Our EP meets the specification at {n_met} of {len(results)} angles, with rise times "
+            f"from {fmt(min(rises))} s to {fmt(max(rises))} s — far below the paper's 1.2 s bound "
+            "and the printed Y loop's 1 s: the fitness rewards every reduction of the rise time and "
+            "the model (like the paper's) has no limit on the drive voltage, so the search drives the "
+            "gains up until overshoot or the sampled loop's stability limits them. Our gains are therefore orders of "
+            "magnitude above the printed ones; they are a valid answer to the printed problem, not "
+            "a practical servo design."
+        )
     return paras
 
 

@@ -63,6 +63,13 @@ _ROWS = (
     ),
 )
 
+#: Rows measured from the time series (no limit on the drive command in the paper's model).
+_EXTRA_ROWS = (
+    ("u_peak_x", "peak drive command |u_x|", "V", None),
+    ("u_peak_y", "peak drive command |u_y|", "V", None),
+    ("gamma_c", "compensator gain bound γ_c", "V/m", None),
+)
+
 _DESIGNS = ("printed", "printed_x1000", "ours_none", "ours_neural", "ours_neural_alt")
 _DESIGN_LABELS = {
     "printed": "printed Table 1 (without)",
@@ -172,6 +179,13 @@ def run_case2(
         }
     ev = evaluate_designs(settings, designs)
     values = {k: {key: get(r) for key, _, _, get in _ROWS} for k, r in ev.items()}
+    sc = StepScenario(a, 1.0, settings.step_duration)
+    for k, (system, p) in designs.items():
+        sim = run(system, np.atleast_2d(p), sc)
+        values[k]["u_peak_x"] = float(np.max(np.abs(sim.u_x)))
+        values[k]["u_peak_y"] = float(np.max(np.abs(sim.u_y)))
+        c = getattr(system.compensator, "gain_bound", None)
+        values[k]["gamma_c"] = float(c(np.atleast_2d(p)[:, 6:])[0]) if p.size > 6 else 0.0
 
     out = CaseResult(key="case2", title=f"Case 2 — neural compensator at θ = {a:g}° (Table 2)")
     out.tables.append(_table2(values))
@@ -195,7 +209,7 @@ def _table2(values: dict) -> Table:
         _DESIGN_LABELS[d] for d in _DESIGNS if d in values
     ]
     rows = []
-    for key, label, unit, _ in _ROWS:
+    for key, label, unit, _ in _ROWS + _EXTRA_ROWS:
         p = TABLE2.get(key, (None, None))
         rows.append([label, unit, p[0], p[1], *(values[d][key] for d in _DESIGNS if d in values)])
     return Table(
@@ -249,7 +263,10 @@ def _claims(settings, values, res2) -> list[Claim]:
         ours = values["ours_neural"][key]
         reached = ours <= p_with * 1.1 + (tol if unit == "m" else 0.0)
         alt = values.get("ours_neural_alt", {}).get(key)
-        alt_txt = "" if alt is None else f" (with the project's fitness: {fmt(alt)} {unit})"
+        alt_txt = "" if alt is None else f"; with the project's fitness: {fmt(alt)} {unit}"
+        alt_txt = (
+            f" (our design without the network: {fmt(values['ours_none'][key])} {unit}{alt_txt})"
+        )
         claims.append(
             Claim(
                 id=f"table2.{key}.with",
@@ -271,10 +288,10 @@ def _claims(settings, values, res2) -> list[Claim]:
     status = {}
     for key, _, unit, _ in _ROWS[:4]:
         w, n = values["ours_neural"][key], values["ours_none"][key]
-        if w <= 0.9 * n:
-            status[key] = "improved"
-        elif w <= floors[unit] and n <= floors[unit]:
+        if w <= floors[unit] and n <= floors[unit]:
             status[key] = "nothing to improve"
+        elif w <= 0.9 * n:
+            status[key] = "improved"
         else:
             status[key] = "not improved"
     n_imp = sum(v == "improved" for v in status.values())
@@ -339,7 +356,17 @@ def _text(settings, values, res2) -> list[str]:
         f"({res2.optimization.generation} generations, {settings.case2_parents} parents × "
         f"{settings.case2_offspring} offspring, {res2.optimization.evaluations} evaluations, "
         f"{res2.run_time:.1f} s). Its fitness is Ō = {fmt(v['fitness'])}, against "
-        f"{fmt(values['ours_none']['fitness'])} for our Case 1 design.",
+        f"{fmt(values['ours_none']['fitness'])} for our Case 1 design, from which the search "
+        f"started (warm start); its network's gain bound is γ_c = {fmt(v['gamma_c'])} V/m"
+        + (
+            " — the best candidate is the warm start itself, with no network."
+            if v["gamma_c"] == 0
+            else "."
+        )
+        + " The tuned loops are far faster than the printed Y loop (rise "
+        f"{fmt(values['ours_none']['rise_x'])} s / {fmt(values['ours_none']['rise_y'])} s): the fitness "
+        "rewards every reduction of the rise time and the model, like the paper's, has no limit on the "
+        f"drive command (peak {fmt(values['ours_none']['u_peak_x'])} V on X for the 1 m step).",
         "The paper's 'without' column is compared with the printed Table 1 design at this angle, "
         "the only uncompensated design it prints. The 'with' column cannot be checked as a design "
         "(the weights are not printed); we check whether the method, re-run, reaches the printed "

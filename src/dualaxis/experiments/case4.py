@@ -823,25 +823,27 @@ def _figures(settings, path_runs, sweep, kin) -> list[FigureItem]:
 
     fig, axes = new_figure(1, 2, size=(11, 4.2))
     ref = path_runs["none"]["result"].reference
-    for col, zoom in enumerate((False, True)):
-        ax = axes[0][col]
-        ax.plot(np.degrees(ref.x), ref.y * 1e3, "k-", lw=3, alpha=0.3, label="desired")
-        for k, style in (("neural_path", "-"), ("pid_printed", "--"), ("none", ":")):
-            r = path_runs[k]["result"]
-            ax.plot(np.degrees(r.x[0]), r.y[0] * 1e3, style, lw=1, label=_COMP_LABELS[k])
-        ax.set_xlabel("φ − φ₀ (deg)")
-        ax.set_ylabel("X − X₀ (mm)")
-        if zoom:
-            i = ref.t.size // 3
-            cx, cy = np.degrees(ref.x[i]), ref.y[i] * 1e3
-            w = 0.02 * np.degrees(ref.x[-1] - ref.x[0])
-            ax.set_xlim(cx - w, cx + w)
-            ax.set_ylim(cy - w * 1.2, cy + w * 1.2)
-            ax.set_title("(b) local enlargement")
-        else:
-            ax.set_title("(a) whole path")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+    curves = (("neural_path", "-"), ("pid_path", "-."), ("pid_printed", "--"), ("none", ":"))
+    ax = axes[0][0]
+    ax.plot(np.degrees(ref.x), ref.y * 1e3, "k-", lw=3, alpha=0.3, label="desired")
+    for k, style in curves:
+        r = path_runs[k]["result"]
+        ax.plot(np.degrees(r.x[0]), r.y[0] * 1e3, style, lw=1, label=_COMP_LABELS[k])
+    ax.set_xlabel("φ − φ₀ (deg)")
+    ax.set_ylabel("X − X₀ (mm)")
+    ax.set_title("(a) whole path")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    # The deviations are micrometres on a 30 mm path: enlarge the deviation itself.
+    ax = axes[0][1]
+    for k, style in curves:
+        r = path_runs[k]["result"]
+        ax.plot(np.degrees(ref.x), r.contour_error[0] * 1e6, style, lw=1, label=_COMP_LABELS[k])
+    ax.set_xlabel("reference φ − φ₀ (deg)")
+    ax.set_ylabel("deviation from the path, Eq. 1 (µrad/µm)")
+    ax.set_title("(b) local enlargement: deviation normal to the path")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
     figs.append(
         FigureItem(
             "case4_fig12_polishing_path",
