@@ -121,23 +121,8 @@ def test_unstable_gains_are_refused_clearly(tmp_path):
 
 def test_tune_writes_a_complete_run_directory(tmp_path):
     out = tmp_path / "run"
-    p = run(
-        "tune",
-        "--compensator",
-        "neural",
-        "--baseline",
-        "--generations",
-        "3",
-        "--parents",
-        "8",
-        "--offspring",
-        "3",
-        "--seed",
-        "2",
-        "--out",
-        out,
-        "--json",
-    )
+    args = ["--compensator", "neural", "--baseline", "--evaluations", "120", "--seed", "2"]
+    p = run("tune", *args, "--out", out, "--json")
     assert p.returncode == 0, p.stderr
     res = json.loads(p.stdout)
     for f in (
@@ -192,22 +177,8 @@ def test_tune_refuses_impossible_options_without_writing(tmp_path):
 
 def test_schedule_writes_table1_and_schedule(tmp_path):
     out = tmp_path / "sched"
-    p = run(
-        "schedule",
-        "--angles",
-        "0,45,90",
-        "--generations",
-        "2",
-        "--parents",
-        "6",
-        "--offspring",
-        "2",
-        "--workers",
-        "2",
-        "--out",
-        out,
-        "--json",
-    )
+    args = ["--angles", "0,45,90", "--optimizer", "ep", "--generations", "2", "--parents", "6"]
+    p = run("schedule", *args, "--offspring", "2", "--workers", "2", "--out", out, "--json")
     assert p.returncode == 0, p.stderr
     rows = (out / "table1.csv").read_text().splitlines()
     assert rows[0].split(",")[:7] == ["angle_deg", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y"]

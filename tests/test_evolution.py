@@ -501,3 +501,26 @@ def test_relative_xi_does_not_stop_a_population_that_has_not_started():
     res = run(rel, f, max_generations=60)
     assert res.generation > 1
     assert np.max(np.abs(res.x)) < 0.5
+
+
+def test_cmaes_ipop_restarts_use_the_budget_and_escape_a_local_optimum():
+    """A bimodal fitness whose wide basin holds the worse optimum: plain CMA-ES from the
+    wrong side converges there and stops; IPOP restarts find the better one."""
+    from dualaxis.evolution import CMAES, Bounds, run
+
+    b = Bounds(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+
+    def f(x):
+        a, c = x[:, 0], x[:, 1]
+        return np.maximum(0.5 - (a + 0.5) ** 2, 1.0 - 50 * (a - 0.7) ** 2) - c**2
+
+    x0 = np.array([-0.5, 0.3])
+    plain = CMAES(b, x0=x0, sigma0=0.1, seed=3, max_evaluations=3000)
+    r0 = run(plain, f, max_generations=None)
+    assert r0.x[0] == pytest.approx(-0.5, abs=1e-3) and r0.evaluations < 3000
+    ipop = CMAES(b, x0=x0, sigma0=0.1, seed=3, max_evaluations=3000, restarts=8)
+    r1 = run(ipop, f, max_generations=None)
+    assert r1.x[0] == pytest.approx(0.7, abs=1e-2)
+    assert ipop.restarts_done >= 1
+    sizes = [p for _, _, p in ipop.restart_log]
+    assert sizes == sorted(sizes) and sizes[0] > plain.popsize

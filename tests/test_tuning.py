@@ -38,9 +38,15 @@ def test_default_bounds_contain_the_papers_gains():
     assert b.scale[:6] == ("log",) * 6
 
 
-def test_same_seed_same_run_bit_for_bit():
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"optimizer": "ep", "generations": 3, "n_parents": 8, "n_offspring": 3},
+        {"optimizer": "cmaes", "evaluations": 150},
+    ],
+)
+def test_same_seed_same_run_bit_for_bit(kw):
     p = TuningProblem.paper(15.0, "neural", duration=1.0)
-    kw = {"generations": 3, "n_parents": 8, "n_offspring": 3}
     a = tune(p, seed=5, **kw)
     b = tune(p, seed=5, **kw)
     c = tune(p, seed=6, **kw)
@@ -49,13 +55,27 @@ def test_same_seed_same_run_bit_for_bit():
     assert not np.array_equal(a.params, c.params)
 
 
+def test_cmaes_default_budget_and_warm_start_is_never_worse():
+    """CMA-ES gets the paper's EP budget by default, and a warm-started run evaluates its
+    start, so it can only improve on the design it starts from."""
+    p = TuningProblem.paper(15.0, "none", duration=1.0)
+    short = tune(p, seed=2, evaluations=300)
+    assert 300 <= short.optimization.evaluations < 300 + 3 * short.settings.get("popsize", 100)
+    start = short.params[:6]
+    warm = tune(
+        TuningProblem.paper(15.0, "neural", duration=1.0), seed=2, evaluations=200, warm_start=start
+    )
+    assert warm.fitness >= short.fitness * (1 - 1e-12)
+
+
 @pytest.fixture(scope="module")
 def tuned_15():
-    """A paper-sized tune at 15 deg without compensator, and the neural one warm-started
-    from it (the default pipeline of `dualaxis tune --baseline`)."""
-    base = tune(TuningProblem.paper(15.0, "none"), seed=1, generations=25)
+    """The paper's method, paper-sized (EP, 100 parents x 7 offspring, 25 generations) at
+    15 deg: without compensator, then the neural one warm-started from it (the pipeline
+    of `dualaxis tune --baseline --optimizer ep`)."""
+    base = tune(TuningProblem.paper(15.0, "none"), optimizer="ep", seed=1)
     neural = tune(
-        TuningProblem.paper(15.0, "neural"), seed=1, generations=25, warm_start=base.params
+        TuningProblem.paper(15.0, "neural"), optimizer="ep", seed=1, warm_start=base.params
     )
     return base, neural
 
@@ -129,7 +149,8 @@ def test_gain_schedule_interpolates_log_linearly(tmp_path):
 
 
 def test_schedule_is_the_same_with_one_or_two_workers():
-    kw = {"generations": 2, "n_parents": 6, "n_offspring": 2, "duration": 1.0, "seed": 3}
+    kw = {"optimizer": "ep", "generations": 2, "n_parents": 6, "n_offspring": 2}
+    kw |= {"duration": 1.0, "seed": 3}
     s1, _ = tune_schedule([0.0, 45.0], workers=1, **kw)
     s2, _ = tune_schedule([0.0, 45.0], workers=2, **kw)
     np.testing.assert_array_equal(s1.gains, s2.gains)
@@ -151,5 +172,7 @@ def test_bad_tune_options():
         tune(p, generations=0)
     with pytest.raises(DesignError, match="popsize"):
         tune(p, optimizer="ep", popsize=10)
+    with pytest.raises(DesignError, match="evaluations"):
+        tune(p, evaluations=0)
     with pytest.raises(DesignError, match="optimizer"):
         tune(p, optimizer="nelder-mead")

@@ -190,12 +190,18 @@ def _tuning_problem(design: Path | None, angle, compensator, form, paper_fitness
     return problem, d.platform
 
 
-def _progress_callback(progress, task, total):
+def _progress_callback(progress, task, total, by_evaluations=False):
     def cb(rec):
+        done = rec.evaluations if by_evaluations else rec.generation
+        budget = (
+            f"evals {rec.evaluations}/{total}"
+            if by_evaluations
+            else f"gen {rec.generation}/{total}"
+        )
         progress.update(
             task,
-            completed=rec.generation,
-            description=f"gen {rec.generation}/{total}  best {rec.best:.6g}  mean {rec.mean:.4g}  σ {rec.sigma:.3g}",
+            completed=min(done, total),
+            description=f"{budget}  best {rec.best_so_far:.6g}  σ {rec.sigma:.3g}",
         )
 
     return cb
@@ -224,12 +230,24 @@ def tune(
         str | None, typer.Option(help="none | pid | neural (default neural, or the design's).")
     ] = None,
     optimizer: Annotated[
-        str, typer.Option(help="ep (the paper's evolutionary programming) | cmaes.")
-    ] = "ep",
+        str,
+        typer.Option(
+            help="cmaes (IPOP-CMA-ES, the default) | ep (the paper's evolutionary programming)."
+        ),
+    ] = "cmaes",
     seed: Annotated[
         int, typer.Option(help="Seed of every random draw; the same seed repeats the run.")
     ] = 0,
-    generations: Annotated[int, typer.Option(help="Maximum number of generations.")] = 25,
+    generations: Annotated[
+        int | None,
+        typer.Option(help="Maximum generations (default: 25 for ep, unlimited for cmaes)."),
+    ] = None,
+    evaluations: Annotated[
+        int | None,
+        typer.Option(
+            help="Maximum evaluated candidates (default: 17,500 for cmaes, the paper's EP budget)."
+        ),
+    ] = None,
     parents: Annotated[int | None, typer.Option(help="EP parents ω_p (paper: 100).")] = None,
     offspring: Annotated[
         int | None, typer.Option(help="EP offspring per parent l (paper: 7).")
@@ -265,6 +283,7 @@ def tune(
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .runs import write_tune_run
+    from .tuning import CMAES_EVALUATIONS
     from .tuning import tune as run_tune
 
     try:
@@ -288,6 +307,7 @@ def tune(
             optimizer=optimizer,
             seed=seed,
             generations=generations,
+            evaluations=evaluations,
             n_parents=parents,
             n_offspring=offspring,
             popsize=popsize,
@@ -311,16 +331,18 @@ def tune(
             console=err_console,
             transient=False,
         ) as progress:
+            by_evals = evaluations is not None or (optimizer == "cmaes" and generations is None)
+            total = (evaluations or CMAES_EVALUATIONS) if by_evals else (generations or 25)
             for name, prob in jobs:
                 task = progress.add_task(
-                    "", total=generations, name=f"{name} θ={prob.scenario.angle_deg:g}°"
+                    "", total=total, name=f"{name} θ={prob.scenario.angle_deg:g}°"
                 )
                 warm = None
                 if name != "baseline" and "baseline" in runs:
                     warm = runs["baseline"].params[:6]
                 runs[name] = run_tune(
                     prob,
-                    callback=_progress_callback(progress, task, generations),
+                    callback=_progress_callback(progress, task, total, by_evals),
                     warm_start=warm,
                     **common,
                 )
@@ -349,9 +371,14 @@ def schedule(
         str, typer.Option(help="start:stop:step (inclusive) or a comma list, degrees.")
     ] = "-90:90:15",
     compensator: Annotated[str, typer.Option(help="none | pid | neural.")] = "none",
-    optimizer: Annotated[str, typer.Option(help="ep | cmaes.")] = "ep",
+    optimizer: Annotated[str, typer.Option(help="cmaes (default) | ep.")] = "cmaes",
     seed: Annotated[int, typer.Option(help="Seed; each angle gets its own derived seed.")] = 0,
-    generations: Annotated[int, typer.Option(help="Maximum generations per angle.")] = 25,
+    generations: Annotated[
+        int | None, typer.Option(help="Maximum generations per angle (default: 25 for ep).")
+    ] = None,
+    evaluations: Annotated[
+        int | None, typer.Option(help="Maximum evaluations per angle (default: 17,500 for cmaes).")
+    ] = None,
     parents: Annotated[int | None, typer.Option(help="EP parents ω_p (paper: 100).")] = None,
     offspring: Annotated[
         int | None, typer.Option(help="EP offspring per parent l (paper: 7).")
@@ -401,6 +428,7 @@ def schedule(
                 optimizer=optimizer,
                 seed=seed,
                 generations=generations,
+                evaluations=evaluations,
                 n_parents=parents,
                 n_offspring=offspring,
                 popsize=popsize,

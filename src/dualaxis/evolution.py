@@ -890,11 +890,24 @@ class CMAES(Optimizer):
     popsize
         Offspring per generation; default ``None`` = pycma's ``4 + floor(3 ln dim)``.
     options
-        Extra pycma options (e.g. ``{"CMA_diagonal": True}``); ``seed``, ``randn``,
-        ``bounds`` and ``popsize`` are set by this class.
+        Extra pycma options (e.g. ``{"CMA_diagonal": True}``, ``{"CMA_stds": [...]}``);
+        ``seed``, ``randn``, ``bounds`` and ``popsize`` are set by this class. pycma's
+        absolute fitness-value stops (``tolfun``, ``tolfunhist``, ``tolflatfitness``) are
+        off unless given here: a fitness like ``exp(-J)`` can be ~1e-20 over a whole first
+        generation, which they read as converged (measured on the paper's problem).
+    restarts, incpopsize, restart_mean
+        IPOP-CMA-ES: when a run stops on its own criteria (pycma's or ``xi``) before the
+        budget, start again with the population multiplied by ``incpopsize`` (default 2),
+        up to ``restarts`` times (default 0: plain CMA-ES), from a mean drawn by
+        ``restart_mean(rng)`` (external units; default uniform over the box). The result
+        is the best over all runs.
+    inject
+        Optional ``(k, dim)`` external points evaluated in the first generation (pycma's
+        ``inject``), e.g. the warm-start design itself, so that the result is never worse
+        than a known starting point.
     feasible, max_resamples, xi, max_generations, max_evaluations, seed
-        See :class:`Optimizer`. pycma's own termination criteria (``tolx``, ``tolfun``,
-        ...) also apply; the reason then reads ``"pycma: {...}"``.
+        See :class:`Optimizer`. pycma's own termination criteria (``tolx``, ...) also
+        apply; the reason then reads ``"pycma: {...}"``.
     """
 
     name: ClassVar[str] = "cmaes"
@@ -907,6 +920,10 @@ class CMAES(Optimizer):
         sigma0: float = 0.25,
         popsize: int | None = None,
         options: dict[str, Any] | None = None,
+        restarts: int = 0,
+        incpopsize: float = 2.0,
+        restart_mean: Callable[[np.random.Generator], np.ndarray] | None = None,
+        inject: Any = None,
         feasible: FeasibleFn | None = None,
         max_resamples: int = 10,
         xi: float = 1e-5,
@@ -943,6 +960,9 @@ class CMAES(Optimizer):
             "verb_log": 0,
             "verb_disp": 0,
             "maxiter": math.inf,  # budgets are ours; pycma's default maxiter is hidden otherwise
+            "tolfun": 0.0,
+            "tolfunhist": 0.0,
+            "tolflatfitness": math.inf,
         }
         reserved = {"seed", "randn", "bounds", "popsize"}
         for k, v in (options or {}).items():
@@ -957,11 +977,25 @@ class CMAES(Optimizer):
         )
         if popsize is not None:
             opts["popsize"] = _int_setting(popsize, f"{p}.popsize", 2)
+        self.restarts = _int_setting(restarts, f"{p}.restarts", 0)
+        self.incpopsize = _float_setting(incpopsize, f"{p}.incpopsize", low=1.0, open_low=False)
+        self.restarts_done = 0
+        if restart_mean is not None and not callable(restart_mean):
+            raise DesignError(f"{p}.restart_mean must be callable or None")
+        self.restart_mean = restart_mean
+        #: ``(generation, reason, new popsize)`` of each restart.
+        self.restart_log: list[tuple[int, str, int]] = []
+        self._cma, self._opts = cma, opts
         try:
             self._es = cma.CMAEvolutionStrategy(u0, self.sigma0, opts)
         except (ValueError, TypeError, KeyError) as exc:
             raise DesignError(f"{p}.options: pycma rejected them ({exc})") from None
         self.popsize = int(self._es.popsize)
+        if inject is not None:
+            pts = np.atleast_2d(np.asarray(inject, dtype=float))
+            if pts.shape[1] != bounds.dim or not np.all(bounds.contains(pts)):
+                raise DesignError(f"{p}.inject must be (k, {bounds.dim}) points inside the bounds")
+            self._es.inject(list(np.clip(bounds.to_internal(pts), 0.0, 1.0)), force=True)
         self._batch: list[np.ndarray] = []
         self._ok = np.zeros(0, dtype=bool)
 
@@ -998,6 +1032,28 @@ class CMAES(Optimizer):
     def _extra_stop(self) -> str:
         reasons = self._es.stop()
         return f"pycma: {dict(reasons)}" if reasons else ""
+
+    def _check_stop(self, pf: np.ndarray) -> None:
+        super()._check_stop(pf)
+        reason = self._stop_reason
+        budget = reason.startswith(("max_generations", "max_evaluations"))
+        if reason and not budget and self.restarts_done < self.restarts:
+            self._restart(reason)
+
+    def _restart(self, reason: str) -> None:
+        """IPOP: a fresh run from a random mean with a larger population."""
+        self.restarts_done += 1
+        opts = dict(self._opts)
+        opts["popsize"] = max(self.popsize + 1, round(self.popsize * self.incpopsize))
+        if self.restart_mean is None:
+            u0 = self.rng.uniform(size=self.bounds.dim)
+        else:
+            x = np.asarray(self.restart_mean(self.rng), dtype=float).reshape(1, -1)
+            u0 = np.clip(self.bounds.to_internal(x)[0], 0.0, 1.0)
+        self._es = self._cma.CMAEvolutionStrategy(u0, self.sigma0, opts)
+        self.popsize = int(self._es.popsize)
+        self._stop_reason = ""
+        self.restart_log.append((self.generation, reason, self.popsize))
 
 
 # --------------------------------------------------------------------------- registry & driver

@@ -367,12 +367,60 @@ def _optimizer_settings(optimizer: str, n_parents, n_offspring, popsize, extra) 
     return s
 
 
+#: Default evaluation budget of CMA-ES: that of the paper's EP (100 parents x 7 offspring
+#: x 25 generations), so the two are compared, and used, at equal cost.
+CMAES_EVALUATIONS = 100 * 7 * 25
+#: Default number of IPOP restarts of CMA-ES (the budget usually ends the run first).
+CMAES_RESTARTS = 9
+#: CMA-ES initial step of the compensator dimensions relative to the PID gains', and its
+#: step around a warm start (unit-box coordinates): as for EP, start near "no compensation".
+CMAES_COMPENSATOR_STD = 0.04
+CMAES_WARM_SIGMA = 0.05
+
+
+def _cmaes_defaults(problem: TuningProblem, s: dict, warm_start, seed) -> str:
+    """Fill CMA-ES settings that make it work on this problem (measured by
+    ``benchmarks/bench_optimizers.py``); returns a description of its start."""
+    b = problem.bounds
+    ncomp = problem.system.compensator.n_params
+    opts = dict(s.get("options") or {})
+    if ncomp and "CMA_stds" not in opts:
+        opts["CMA_stds"] = [1.0] * 6 + [CMAES_COMPENSATOR_STD] * ncomp
+    s["options"] = opts
+    s.setdefault("restarts", CMAES_RESTARTS)
+    zero = np.clip(np.zeros(b.dim), b.lower, b.upper)
+    init = "mean at the centre of the PID box, no compensation"
+    if warm_start is not None and "x0" not in s:
+        x0 = zero.copy()
+        x0[:6] = np.clip(np.asarray(warm_start, float)[:6], b.lower[:6], b.upper[:6])
+        s["x0"] = x0
+        s.setdefault("sigma0", CMAES_WARM_SIGMA)
+        if problem.feasible(x0[None, :])[0]:
+            s.setdefault("inject", x0[None, :])  # the warm start itself is a candidate
+        init = "mean at the warm start (itself evaluated)"
+    elif "x0" not in s:
+        x0 = zero.copy()
+        x0[:6] = b.to_external(np.full((1, b.dim), 0.5))[0, :6]
+        s["x0"] = x0
+
+    def restart_mean(rng):
+        # IPOP restarts: random PID gains (uniform in the log box), no compensation.
+        u = rng.uniform(size=b.dim)
+        x = zero.copy()
+        x[:6] = b.to_external(u[None, :])[0, :6]
+        return x
+
+    s.setdefault("restart_mean", restart_mean)
+    return init
+
+
 def tune(
     problem: TuningProblem,
     *,
-    optimizer: str = "ep",
+    optimizer: str = "cmaes",
     seed: int = 0,
-    generations: int = 25,
+    generations: int | None = None,
+    evaluations: int | None = None,
     n_parents: int | None = None,
     n_offspring: int | None = None,
     popsize: int | None = None,
@@ -388,15 +436,20 @@ def tune(
     problem
         What to tune.
     optimizer
-        ``"ep"`` (the paper's evolutionary programming) or ``"cmaes"``.
+        ``"cmaes"`` (default: IPOP-CMA-ES, chosen by ``benchmarks/bench_optimizers.py``)
+        or ``"ep"`` (the paper's evolutionary programming).
     seed
         Seed of the optimiser's ``numpy.random.Generator``.
     generations
-        Maximum number of generations (the optimiser may stop earlier on its own test).
+        Maximum number of generations; default 25 for EP (the paper's), unlimited for
+        CMA-ES (whose budget is ``evaluations``).
+    evaluations
+        Maximum number of evaluated candidates; default unlimited for EP and
+        :data:`CMAES_EVALUATIONS` (the paper's EP budget) for CMA-ES.
     n_parents, n_offspring
         EP's ``omega_p`` and ``l`` (paper: 100 and 7).
     popsize
-        CMA-ES population size (pycma's default if ``None``).
+        CMA-ES initial population size (pycma's default if ``None``).
     settings
         Further optimiser settings (see :mod:`dualaxis.evolution`).
     callback
@@ -405,14 +458,19 @@ def tune(
         Preset name recorded in the tuned design (``None`` for custom plants).
     warm_start
         Six PID gains to start from (EP: the initial parents cluster around them, see
-        :func:`initial_population`; CMA-ES: its mean starts there). ``None`` searches the
-        whole PID box, as the paper does.
+        :func:`initial_population`; CMA-ES: its mean starts there with a small step).
+        ``None`` searches the whole PID box, as the paper does.
     """
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise DesignError(f"seed must be a non-negative integer, got {seed!r}")
-    if isinstance(generations, bool) or not isinstance(generations, int) or generations < 1:
-        raise DesignError(f"generations must be a positive integer, got {generations!r}")
+    for name, v in (("generations", generations), ("evaluations", evaluations)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise DesignError(f"{name} must be a positive integer, got {v!r}")
     opt_settings = _optimizer_settings(optimizer, n_parents, n_offspring, popsize, settings)
+    if optimizer == "ep" and generations is None:
+        generations = 25
+    if optimizer == "cmaes" and evaluations is None and generations is None:
+        evaluations = CMAES_EVALUATIONS
     # The stop test |O_max - O_min| < xi, relative to the best: the exponential fitness can
     # be ~1e-30 over a whole first generation, which the absolute test takes for converged.
     opt_settings.setdefault("xi_relative", True)
@@ -424,19 +482,15 @@ def tune(
                 problem, n0, seed, warm_start=warm_start
             )
             init = "near C_c = 0" + (", around the warm start" if warm_start is not None else "")
-    elif optimizer == "cmaes" and warm_start is not None and "x0" not in opt_settings:
-        x0 = np.clip(np.zeros(problem.bounds.dim), problem.bounds.lower, problem.bounds.upper)
-        x0[:6] = np.clip(
-            np.asarray(warm_start, float)[:6], problem.bounds.lower[:6], problem.bounds.upper[:6]
-        )
-        opt_settings["x0"] = x0
-        init = "mean at the warm start"
+    elif optimizer == "cmaes":
+        init = _cmaes_defaults(problem, opt_settings, warm_start, seed)
     opt = make_optimizer(
         optimizer,
         problem.bounds,
         seed=int(seed),
         feasible=problem.feasible,
         max_generations=generations,
+        max_evaluations=evaluations,
         **opt_settings,
     )
     t0 = time.perf_counter()
@@ -446,6 +500,10 @@ def tune(
     if res.x is None:
         raise DesignError("the optimiser found no candidate with a finite fitness")
     best = problem.evaluate(res.x[None, :])
+    hidden = ("initial_population", "x0", "restart_mean", "inject")
+    recorded = {k: v for k, v in opt_settings.items() if k not in hidden}
+    if "options" in recorded:
+        recorded["options"] = {k: v for k, v in recorded["options"].items()}
     return TuneResult(
         problem=problem,
         params=np.asarray(res.x, float),
@@ -453,8 +511,11 @@ def tune(
         optimization=res,
         seed=int(seed),
         settings={
+            "optimizer": optimizer,
             "generations": generations,
-            **{k: v for k, v in opt_settings.items() if k not in ("initial_population", "x0")},
+            "evaluations": evaluations,
+            **recorded,
+            "restarts_done": getattr(opt, "restarts_done", None),
             "initial_population": init,
             "warm_start": None
             if warm_start is None
@@ -587,6 +648,7 @@ def _tune_one(job: dict) -> dict:
         optimizer=job["optimizer"],
         seed=job["seed"],
         generations=job["generations"],
+        evaluations=job["evaluations"],
         n_parents=job["n_parents"],
         n_offspring=job["n_offspring"],
         popsize=job["popsize"],
@@ -621,9 +683,10 @@ def tune_schedule(
     angles_deg: Sequence[float],
     *,
     compensator: str = "none",
-    optimizer: str = "ep",
+    optimizer: str = "cmaes",
     seed: int = 0,
-    generations: int = 25,
+    generations: int | None = None,
+    evaluations: int | None = None,
     n_parents: int | None = None,
     n_offspring: int | None = None,
     popsize: int | None = None,
@@ -649,6 +712,7 @@ def tune_schedule(
         "compensator": compensator,
         "optimizer": optimizer,
         "generations": generations,
+        "evaluations": evaluations,
         "n_parents": n_parents,
         "n_offspring": n_offspring,
         "popsize": popsize,
@@ -701,6 +765,7 @@ def tune_schedule(
             "seed": seed,
             "angle_seeds": seeds,
             "generations": generations,
+            "evaluations": evaluations,
             "platform": platform,
             "sample_time": sample_time,
             "duration": duration,
