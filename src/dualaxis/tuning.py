@@ -467,6 +467,9 @@ def tune(
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise DesignError(f"{name} must be a positive integer, got {v!r}")
     opt_settings = _optimizer_settings(optimizer, n_parents, n_offspring, popsize, settings)
+    # Budgets given as optimiser settings are the same thing as these arguments.
+    generations = opt_settings.pop("max_generations", generations)
+    evaluations = opt_settings.pop("max_evaluations", evaluations)
     if optimizer == "ep" and generations is None:
         generations = 25
     if optimizer == "cmaes" and evaluations is None and generations is None:
