@@ -262,6 +262,9 @@ def test_gain_schedule_matches_reference():
     # The schedule matters: without it the result differs.
     plain = kernel.simulate_kernel(system, params, scenario)
     assert np.max(np.abs(plain.x - ref.x)) > 1e-6 * np.max(np.abs(ref.x))
+    targets = (float(ref.reference.x[-1]), float(ref.reference.y[-1]))
+    m = kernel.simulate_metrics(system, params, scenario, targets, scheduled_gains=sched)
+    assert_metrics_agree(m, evaluate(ref, targets), ref)
     with pytest.raises(DesignError, match="scheduled_gains"):
         kernel.simulate_kernel(system, params, scenario, scheduled_gains=sched[:-1])
 
