@@ -18,8 +18,10 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $(VENV)/.installed $@
 
 # The main job: tune the paper's X-Y platform at 15 deg without and with the neural
-# compensator (warm-started from the first) and print the comparison table.
+# compensator (warm-started from the first) and print the comparison table -- once with
+# the paper's evolutionary programming, once with the default optimiser (IPOP-CMA-ES).
 demo: $(VENV)/.installed
+	$(BIN)/dualaxis tune --angle 15 --compensator neural --baseline --optimizer ep --seed 1 --out runs/demo-ep
 	$(BIN)/dualaxis tune --angle 15 --compensator neural --baseline --seed 1 --out runs/demo
 
 lint: $(VENV)/.installed-test

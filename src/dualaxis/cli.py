@@ -201,7 +201,7 @@ def _progress_callback(progress, task, total, by_evaluations=False):
         progress.update(
             task,
             completed=min(done, total),
-            description=f"{budget}  best {rec.best_so_far:.6g}  σ {rec.sigma:.3g}",
+            description=f"{budget}  best {rec.best_so_far:.6g}  step {rec.sigma_max:.3g}",
         )
 
     return cb
