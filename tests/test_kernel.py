@@ -468,3 +468,26 @@ def test_bad_parameters_are_refused_like_the_reference():
         kernel.simulate_kernel(system, np.ones((2, 5)), StepScenario())
     with pytest.raises(DesignError, match="targets"):
         kernel.simulate_metrics(system, np.ones(9), StepScenario(), targets=(1.0, math.nan))
+
+
+def test_metrics_pass_on_diverging_candidates_matches_numpy_nan_semantics():
+    """An unstable candidate overflows to inf and then NaN; the one-pass maxima, peaks
+    and crossings must then give what np.max / np.argmax / the masks of metrics give."""
+    system = build(Case(comp="neural3"))
+    params = draw_params(system, 3, seed=1)
+    params[1, 2] = 40.0  # kd far too large: the X loop diverges
+    params[2, 4] = 1e5  # ki far too large: the Y loop diverges
+    scenario = StepScenario(15.0, AMPLITUDE, 3.0)
+    with np.errstate(all="ignore"):
+        res = simulate(system, params, scenario)
+        ref = evaluate(res, scenario.targets)
+        got = kernel.simulate_metrics(system, params, scenario)
+    assert np.isnan(res.x[1, -1]) and np.max(np.abs(res.y[2])) > 1e100  # they do diverge
+    for axis in ("x", "y"):
+        a, b = getattr(got, axis), getattr(ref, axis)
+        for name in ("rise_time", "settling_time", "overshoot", "steady_state_error", "peak"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=RTOL, atol=1e-15)
+        np.testing.assert_array_equal(a.peak_time, b.peak_time)
+    for key in ("max", "rms", "iae"):
+        np.testing.assert_allclose(got.contour[key], ref.contour[key], rtol=RTOL, atol=1e-15)
+    np.testing.assert_allclose(got.cross_covariance, ref.cross_covariance, rtol=RTOL, atol=1e-15)
