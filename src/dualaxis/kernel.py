@@ -55,7 +55,7 @@ from .simulation import SimulationResult, simulate
 from .system import DualAxisSystem
 
 try:  # numba is a hard dependency, but keep the reference usable without it
-    from numba import njit, prange
+    from numba import get_num_threads, njit, prange, set_num_threads
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised only where numba is missing
@@ -679,6 +679,25 @@ def _pack(
     return ref, args
 
 
+def _launch(args: tuple, mode: int, targets, out, raw) -> None:
+    """Run the kernel with no more threads than there are blocks of candidates.
+
+    A parallel region waits for all of its threads; on a busy machine a thread with
+    nothing to do can take milliseconds to be scheduled (measured: a one-candidate call
+    0.08 ms on one thread, 2-4 ms median on two). Small batches run on fewer threads.
+    """
+    n_blocks = -(-args[6].shape[0] // _BLOCK)
+    threads = get_num_threads()
+    if 0 < n_blocks < threads:
+        set_num_threads(n_blocks)
+        try:
+            _kernel(*args, np.int64(mode), targets, out, raw)
+        finally:
+            set_num_threads(threads)
+    else:
+        _kernel(*args, np.int64(mode), targets, out, raw)
+
+
 def simulate_kernel(
     system: DualAxisSystem, params, scenario, *, scheduled_gains=None
 ) -> SimulationResult:
@@ -691,7 +710,7 @@ def simulate_kernel(
     ref, args = _pack(system, params, scenario, scheduled_gains)
     nb, nk = args[6].shape[0], ref.t.size
     out = np.empty((8, nb, nk))
-    _kernel(*args, np.int64(_SERIES), np.zeros(2), out, np.empty((1, _N_RAW)))
+    _launch(args, _SERIES, np.zeros(2), out, np.empty((1, _N_RAW)))
     return SimulationResult(
         t=ref.t,
         reference=ref,
@@ -752,7 +771,7 @@ def simulate_metrics(
     ref, args = _pack(system, params, scenario, scheduled_gains)
     nb = args[6].shape[0]
     raw = np.full((nb, _N_RAW), np.nan)
-    _kernel(*args, np.int64(_METRICS), _f64(tgt), np.empty((8, 1, 1)), raw)
+    _launch(args, _METRICS, _f64(tgt), np.empty((8, 1, 1)), raw)
     return _metrics_from_raw(raw, ref.t, tgt)
 
 
