@@ -13,6 +13,9 @@ from dualaxis.simulation import simulate
 from dualaxis.system import DualAxisSystem
 
 
+# The 1e-300 "plant" below makes scipy's ZOH numerator look badly conditioned; it is
+# deliberately negligible, so its warning is noise here.
+@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")
 @pytest.mark.parametrize("form", ["parallel", "pi-d", "i-pd"])
 @pytest.mark.parametrize("n", [math.inf, 50.0])
 def test_recursion_matches_transfer_function(form, n):
