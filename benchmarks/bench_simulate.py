@@ -267,6 +267,13 @@ def main() -> None:
             f"  {name:12s} {ns1:6.1f} ns ({r1:6.1f} M/s)   {nsn / threads:6.1f} ns ({rn:6.1f} M/s)"
         )
     print(f"  thread scaling (neural): {rows[2][4] / rows[2][2]:.2f} x on {threads} threads")
+    tiny = StepScenario(ANGLE, AMPLITUDE, 0.01)  # 10 steps
+    t_call = best_time(lambda: kernel.simulate_metrics(system, params[:1], tiny), 20)
+    t_pack = best_time(lambda: kernel._pack(system, params[:1], tiny), 20)
+    print(
+        f"  fixed cost of a call (B = 1, 10 steps): {t_call * 1e3:.2f} ms, of which "
+        f"{t_pack * 1e3:.2f} ms validating and packing in Python"
+    )
     z = np.random.default_rng(0).normal(0.0, 2.0, 1_000_000)
     t_np_tanh = best_time(lambda: np.tanh(z), reps) / z.size * 1e9
     print(f"  numpy tanh over an array: {t_np_tanh:.2f} ns/value (for scale)")
