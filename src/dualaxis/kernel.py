@@ -125,6 +125,7 @@ _BLOCK = 16
 _N_ST = 26
 # Rows of the per-step work array ``wk``.
 _YX, _YY, _EXK, _EYK, _EPS, _D, _UX, _UY = range(8)
+_N_WK = 8
 # Rows of the per-axis step-metric state ``ma[axis]``.
 _M_RPREV, _M_LO, _M_HI, _M_LAST, _M_DLAST, _M_DNEXT, _M_TLO, _M_THI, _M_RMAX = range(9)
 
@@ -256,11 +257,12 @@ if HAVE_NUMBA:
         """Simulate candidates ``i0 .. i1-1`` together: time outside, candidates inside.
 
         A single candidate's sample is one long dependency chain (measure, errors,
-        compensator, PID, plant) that leaves the CPU mostly idle; advancing a block of
-        independent candidates per sample lets their chains overlap, and the network's
-        ``tanh`` runs as one vectorised loop over the block. Each sample has three
-        phases: (A) measure, errors, contour error, compensator input; (B) the network's
-        hidden layer; (C) compensator output, PIDs, output or metrics, plant update.
+        compensator, PID, plant) that leaves the CPU mostly idle. Advancing a block of
+        independent candidates per sample lets their chains overlap, and short passes
+        over unit-stride rows of block-local arrays let LLVM vectorise several of them
+        (the measurement, errors, network layers and its ``tanh``, the plant update and
+        the integrals). Each sample: (A) measure, errors, Eq. 1; (B) compensator;
+        (C) PIDs; (D) time series or metrics; (E) plant update.
 
         Writes the series (mode 0) into ``out[:, i, :]`` or the raw metrics (mode 1)
         into ``raw[i, :]``.
@@ -277,14 +279,25 @@ if HAVE_NUMBA:
         lam, hb = comp[2], 0.5 * comp[3]
         tx, ty = targets[0], targets[1]
         metrics = mode == _METRICS
-        # Per-sample gains shared by all candidates (gain scheduling), else per candidate.
-        scheduled = gain_sched.shape[0] > 0
-        g0 = g1 = g2 = g3 = g4 = g5 = 0.0
         do_x = metrics and tx != 0.0 and math.isfinite(tx)
         do_y = metrics and ty != 0.0 and math.isfinite(ty)
+        # Per-sample gains shared by all candidates (gain scheduling), else per candidate.
+        scheduled = gain_sched.shape[0] > 0
 
+        # Block-local copies, one row per quantity and one column per candidate, so that
+        # every pass below reads and writes unit-stride rows of a few arrays (what LLVM
+        # vectorises): gains, compensator parameters, states, per-sample work values.
+        gk = np.empty((6, n))
+        for j in range(n):
+            for c in range(6):
+                gk[c, j] = gains[i0 + j, c]
+        npc = pc.shape[1]
+        cp = np.empty((npc, n))
+        for j in range(n):
+            for c in range(npc):
+                cp[c, j] = pc[i0 + j, c]
         st = np.zeros((_N_ST, n))
-        wk = np.zeros((8, n))
+        wk = np.zeros((_N_WK, n))
         # Hidden-layer inputs and outputs, [q * n + j]; two flat arrays (not one array
         # updated in place, nor a reshaped view) are what LLVM vectorises.
         zin = np.zeros(max(nh, 1) * n)
@@ -301,7 +314,7 @@ if HAVE_NUMBA:
                 st[row, j] = -np.inf
         if kind == _NEURAL:
             for j in range(n):
-                st[_A0, j] = lam * _tanh(hb * pc[i0 + j, 3 * nh])
+                st[_A0, j] = lam * _tanh(hb * cp[3 * nh, j])
         # Plant states: scalars in ``st`` for two second-order axes (the paper's), else
         # state vectors of any length.
         fast = nx == 2 and ny == 2
@@ -321,10 +334,15 @@ if HAVE_NUMBA:
             tkm1 = t[k - 1] if k > 0 else tk
             wt = tw[k]
             if scheduled:
-                g0, g1, g2 = gain_sched[k, 0], gain_sched[k, 1], gain_sched[k, 2]
-                g3, g4, g5 = gain_sched[k, 3], gain_sched[k, 4], gain_sched[k, 5]
-            if not fast:
-                # Measure state vectors of any length (kept out of the main loops).
+                for c in range(6):
+                    for j in range(n):
+                        gk[c, j] = gain_sched[k, c]
+            # (A) Measure y = C s, tracking errors, Eq. 1.
+            if fast:
+                for j in range(n):
+                    wk[_YX, j] = 0.0 + st[_SX0, j] * cx0 + st[_SX1, j] * cx1
+                    wk[_YY, j] = 0.0 + st[_SY0, j] * cy0 + st[_SY1, j] * cy1
+            else:
                 for j in range(n):
                     yx = 0.0
                     for q in range(nx):
@@ -334,60 +352,54 @@ if HAVE_NUMBA:
                         yy += syv[j, q] * cy[q]
                     wk[_YX, j] = yx
                     wk[_YY, j] = yy
-            # (A) Measure y = C s, tracking errors, Eq. 1, compensator state.
             for j in range(n):
-                i = i0 + j
-                if fast:
-                    yx = 0.0 + st[_SX0, j] * cx0 + st[_SX1, j] * cx1
-                    yy = 0.0 + st[_SY0, j] * cy0 + st[_SY1, j] * cy1
-                else:
-                    yx, yy = wk[_YX, j], wk[_YY, j]
-                ex = rxk - yx
-                ey = ryk - yy
-                eps = snk * ex - csk * ey
-                wk[_YX, j] = yx
-                wk[_YY, j] = yy
+                ex = rxk - wk[_YX, j]
+                ey = ryk - wk[_YY, j]
                 wk[_EXK, j] = ex
                 wk[_EYK, j] = ey
-                wk[_EPS, j] = eps
-                if kind == _PID:
+                wk[_EPS, j] = snk * ex - csk * ey
+            # (B) Compensator.
+            if kind == _PID:
+                for j in range(n):
+                    eps = wk[_EPS, j]
                     ic = st[_IC, j] + h * eps
                     dc = (tfc * st[_DC, j] + (eps - st[_EC, j])) / denc
                     st[_IC, j] = ic
                     st[_DC, j] = dc
                     st[_EC, j] = eps
-                    wk[_D, j] = pc[i, 0] * eps + pc[i, 1] * ic + pc[i, 2] * dc
-                elif kind == _NEURAL:
-                    dc = (tfc * st[_DC, j] + (eps - st[_EC, j])) / denc
-                    st[_DC, j] = dc
+                    wk[_D, j] = cp[0, j] * eps + cp[1, j] * ic + cp[2, j] * dc
+            elif kind == _NEURAL:
+                for j in range(n):
+                    eps = wk[_EPS, j]
+                    st[_DC, j] = (tfc * st[_DC, j] + (eps - st[_EC, j])) / denc
                     st[_EC, j] = eps
-                    bias = pc[i, 3 * nh]
-                    for q in range(nh):
-                        zin[q * n + j] = hb * (pc[i, 2 * q] * eps + pc[i, 2 * q + 1] * dc + bias)
-                else:
                     wk[_D, j] = 0.0
-            if kind == _NEURAL:
-                # (B) Hidden layer: one contiguous, vectorisable loop.
+                for q in range(nh):
+                    o = q * n
+                    for j in range(n):
+                        pre = cp[2 * q, j] * wk[_EPS, j] + cp[2 * q + 1, j] * st[_DC, j]
+                        zin[o + j] = hb * (pre + cp[3 * nh, j])
+                # Hidden layer: one contiguous, vectorisable loop.
                 for m in range(nh * n):
                     zout[m] = _tanh(zin[m])
+                # d = sum_q w2_q (psi_q - psi(b)), summed in q order as the reference.
+                for q in range(nh):
+                    o = q * n
+                    for j in range(n):
+                        wk[_D, j] += cp[2 * nh + q, j] * (lam * zout[o + j] - st[_A0, j])
+            else:
                 for j in range(n):
-                    i = i0 + j
-                    a0 = st[_A0, j]
-                    d = 0.0
-                    for q in range(nh):
-                        d += pc[i, 2 * nh + q] * (lam * zout[q * n + j] - a0)
-                    wk[_D, j] = d
-            # (C) Axis controllers with the Eq. 3 feed-forward, output, plant update.
+                    wk[_D, j] = 0.0
+            # (C) Axis controllers with the Eq. 3 feed-forward.
             for j in range(n):
-                i = i0 + j
-                yx, yy, d = wk[_YX, j], wk[_YY, j], wk[_D, j]
+                d = wk[_D, j]
                 ux, st[_IX, j], st[_DX, j], st[_VX, j] = _pid_step(
                     rxk,
-                    yx,
+                    wk[_YX, j],
                     snk * d,
-                    g0 if scheduled else gains[i, 0],
-                    g1 if scheduled else gains[i, 1],
-                    g2 if scheduled else gains[i, 2],
+                    gk[0, j],
+                    gk[1, j],
+                    gk[2, j],
                     bwx,
                     cwx,
                     tfx,
@@ -400,11 +412,11 @@ if HAVE_NUMBA:
                 )
                 uy, st[_IY, j], st[_DY, j], st[_VY, j] = _pid_step(
                     ryk,
-                    yy,
+                    wk[_YY, j],
                     -csk * d,
-                    g3 if scheduled else gains[i, 3],
-                    g4 if scheduled else gains[i, 4],
-                    g5 if scheduled else gains[i, 5],
+                    gk[3, j],
+                    gk[4, j],
+                    gk[5, j],
                     bwy,
                     cwy,
                     tfy,
@@ -415,18 +427,18 @@ if HAVE_NUMBA:
                     st[_DY, j],
                     st[_VY, j],
                 )
-                if metrics:
-                    eps = wk[_EPS, j]
-                    for a in range(2):
-                        if a == 0:
-                            on, yv, tg = do_x, yx, tx
-                        else:
-                            on, yv, tg = do_y, yy, ty
-                        if not on:
-                            continue
+                wk[_UX, j] = ux
+                wk[_UY, j] = uy
+            # (D) Output: the time series, or the metrics accumulated in the pass.
+            if metrics:
+                for a in range(2):
+                    if not (do_x if a == 0 else do_y):
+                        continue
+                    tg = tx if a == 0 else ty
+                    for j in range(n):
                         # Step metrics on r = y / yfinal as metrics.step_info; state
-                        # is stored only when it changes.
-                        r = yv / tg
+                        # is stored only when it changes (the branches are rarely taken).
+                        r = wk[_YX + a, j] / tg
                         rprev = ma[a, _M_RPREV, j]
                         ma[a, _M_RPREV, j] = r
                         rm = ma[a, _M_RMAX, j]
@@ -446,6 +458,8 @@ if HAVE_NUMBA:
                             ma[a, _M_DLAST, j] = dev
                         elif ma[a, _M_LAST, j] == k - 1:
                             ma[a, _M_DNEXT, j] = dev
+                for j in range(n):
+                    yx, yy, eps = wk[_YX, j], wk[_YY, j], wk[_EPS, j]
                     # Peaks with a sticky NaN, as np.max / np.argmax (the first NaN
                     # wins); they start at -inf.
                     ae = abs(eps)
@@ -460,36 +474,41 @@ if HAVE_NUMBA:
                     em = st[_SEMAX, j]
                     if em == em and not (ae <= em):
                         st[_SEMAX, j] = ae
-                    # Trapezoid rule as a weighted sum, sum_k w_k f_k.
+                for j in range(n):
+                    yx, yy, eps = wk[_YX, j], wk[_YY, j], wk[_EPS, j]
+                    # Trapezoid rule as a weighted sum, sum_k w_k f_k (vectorises).
                     st[_SINT_X, j] += wt * yx
                     st[_SINT_Y, j] += wt * yy
                     st[_SINT_XY, j] += wt * (yx * yy)
                     st[_SINT_E2, j] += wt * (eps * eps)
-                    st[_SIAE, j] += wt * ae
-                    if k == nk - 1:
-                        st[_XP, j] = yx
-                        st[_YP, j] = yy
-                else:
-                    out[0, i, k] = yx
-                    out[1, i, k] = yy
+                    st[_SIAE, j] += wt * abs(eps)
+                if k == nk - 1:
+                    for j in range(n):
+                        st[_XP, j] = wk[_YX, j]
+                        st[_YP, j] = wk[_YY, j]
+            else:
+                for j in range(n):
+                    i = i0 + j
+                    out[0, i, k] = wk[_YX, j]
+                    out[1, i, k] = wk[_YY, j]
                     out[2, i, k] = wk[_EXK, j]
                     out[3, i, k] = wk[_EYK, j]
                     out[4, i, k] = wk[_EPS, j]
-                    out[5, i, k] = ux
-                    out[6, i, k] = uy
-                    out[7, i, k] = d
-                # Hold u over [t_k, t_k+1) through the ZOH plant: s' = s A^T + u B.
-                if fast:
+                    out[5, i, k] = wk[_UX, j]
+                    out[6, i, k] = wk[_UY, j]
+                    out[7, i, k] = wk[_D, j]
+            # (E) Hold u over [t_k, t_k+1) through the ZOH plant: s' = s A^T + u B.
+            if fast:
+                for j in range(n):
                     sx0, sx1 = st[_SX0, j], st[_SX1, j]
+                    ux = wk[_UX, j]
                     st[_SX0, j] = 0.0 + sx0 * ax00 + sx1 * ax01 + ux * bx0
                     st[_SX1, j] = 0.0 + sx0 * ax10 + sx1 * ax11 + ux * bx1
                     sy0, sy1 = st[_SY0, j], st[_SY1, j]
+                    uy = wk[_UY, j]
                     st[_SY0, j] = 0.0 + sy0 * ay00 + sy1 * ay01 + uy * by0
                     st[_SY1, j] = 0.0 + sy0 * ay10 + sy1 * ay11 + uy * by1
-                else:
-                    wk[_UX, j] = ux
-                    wk[_UY, j] = uy
-            if not fast:
+            else:
                 for j in range(n):
                     for r in range(nx):
                         acc = 0.0
