@@ -184,31 +184,6 @@ if HAVE_NUMBA:
         return th if z == z else z
 
     @_jit
-    def _pid_step(r, y, ff, kp, ki, kd, wb, wc, tf, den, h, lim, integ, deriv, vprev):
-        """One sample of the 2-DOF PID (``simulation._PIDState.step``, same expressions).
-
-        ``den = tf + h``; ``lim = inf`` when there is no output limit, which makes both
-        the anti-windup test and the clip no-ops. Returns ``(u, integ, deriv, vprev)``.
-        """
-        e = r - y
-        v = wc * r - y
-        deriv = (tf * deriv + (v - vprev)) / den
-        i_new = integ + h * e
-        p = kp * (wb * r - y)
-        u = p + ki * i_new + kd * deriv + ff
-        if abs(u) > lim and e * u > 0.0:
-            # Conditional integration: hold the integrator while saturated and the
-            # error would push the output further into the limit.
-            i_new = integ
-            u = p + ki * i_new + kd * deriv + ff
-        # Written as comparisons (not min/max) so that a NaN passes through like np.clip.
-        if u > lim:
-            u = lim
-        elif u < -lim:
-            u = -lim
-        return u, i_new, deriv, v
-
-    @_jit
     def _crossing(k, level, r0, r1, t0, t1):
         """Time at which ``r`` reaches ``level`` between samples ``k-1`` and ``k``, linearly
         interpolated as ``metrics._crossing`` (``t1`` itself at ``k = 0``)."""
@@ -390,45 +365,50 @@ if HAVE_NUMBA:
             else:
                 for j in range(n):
                     wk[_D, j] = 0.0
-            # (C) Axis controllers with the Eq. 3 feed-forward.
+            # (C) The two 2-DOF PIDs (simulation._PIDState.step, same expressions) with
+            # the Eq. 3 feed-forward. Conditional integration holds the integrator while
+            # saturated and the error would push further into the limit; the command is
+            # recomputed either way (to the same value when not holding), and the clip
+            # is written as comparisons so NaN passes as through np.clip: selects, not
+            # branches, so the loops vectorise. No limit is lim = inf: both no-ops.
             for j in range(n):
                 d = wk[_D, j]
-                ux, st[_IX, j], st[_DX, j], st[_VX, j] = _pid_step(
-                    rxk,
-                    wk[_YX, j],
-                    snk * d,
-                    gk[0, j],
-                    gk[1, j],
-                    gk[2, j],
-                    bwx,
-                    cwx,
-                    tfx,
-                    denx,
-                    h,
-                    limx,
-                    st[_IX, j],
-                    st[_DX, j],
-                    st[_VX, j],
-                )
-                uy, st[_IY, j], st[_DY, j], st[_VY, j] = _pid_step(
-                    ryk,
-                    wk[_YY, j],
-                    -csk * d,
-                    gk[3, j],
-                    gk[4, j],
-                    gk[5, j],
-                    bwy,
-                    cwy,
-                    tfy,
-                    deny,
-                    h,
-                    limy,
-                    st[_IY, j],
-                    st[_DY, j],
-                    st[_VY, j],
-                )
-                wk[_UX, j] = ux
-                wk[_UY, j] = uy
+                yx = wk[_YX, j]
+                e = rxk - yx
+                v = cwx * rxk - yx
+                dv = (tfx * st[_DX, j] + (v - st[_VX, j])) / denx
+                io = st[_IX, j]
+                inew = io + h * e
+                p = gk[0, j] * (bwx * rxk - yx)
+                ff = snk * d
+                u = p + gk[1, j] * inew + gk[2, j] * dv + ff
+                hold = (abs(u) > limx) & (e * u > 0.0)
+                inew = io if hold else inew
+                u = p + gk[1, j] * inew + gk[2, j] * dv + ff
+                u = limx if u > limx else (-limx if u < -limx else u)
+                st[_DX, j] = dv
+                st[_VX, j] = v
+                st[_IX, j] = inew
+                wk[_UX, j] = u
+            for j in range(n):
+                d = wk[_D, j]
+                yy = wk[_YY, j]
+                e = ryk - yy
+                v = cwy * ryk - yy
+                dv = (tfy * st[_DY, j] + (v - st[_VY, j])) / deny
+                io = st[_IY, j]
+                inew = io + h * e
+                p = gk[3, j] * (bwy * ryk - yy)
+                ff = -csk * d
+                u = p + gk[4, j] * inew + gk[5, j] * dv + ff
+                hold = (abs(u) > limy) & (e * u > 0.0)
+                inew = io if hold else inew
+                u = p + gk[4, j] * inew + gk[5, j] * dv + ff
+                u = limy if u > limy else (-limy if u < -limy else u)
+                st[_DY, j] = dv
+                st[_VY, j] = v
+                st[_IY, j] = inew
+                wk[_UY, j] = u
             # (D) Output: the time series, or the metrics accumulated in the pass.
             if metrics:
                 for a in range(2):
