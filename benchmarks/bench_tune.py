@@ -124,7 +124,13 @@ def main() -> None:
             )
             t0 = time.perf_counter()
             _, results = tune_schedule(
-                angles, compensator=comp, workers=args.workers, generations=25
+                angles,
+                compensator=comp,
+                optimizer="ep",
+                generations=25,
+                n_parents=100,
+                n_offspring=7,
+                workers=args.workers,
             )
             wall_s = time.perf_counter() - t0
             per = [r.get("run_time") for r in results]
