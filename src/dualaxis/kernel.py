@@ -5,7 +5,10 @@ reference :func:`dualaxis.simulation.simulate` — at each sample ``k``: measure
 ``y = C s``, tracking errors, Eq. 1 contour error with ``theta[k]``, compensator, the two
 2-DOF PIDs with their feed-forward ``+C_x d`` / ``-C_y d``, conditional-integration
 anti-windup and saturation, then the ZOH plant update — with the same floating-point
-expressions, so the two agree to rounding (the tests ask for 1e-9 relative).
+expressions, so the two agree to rounding (the tests ask for 1e-9 relative). The one
+deliberate difference is the hidden layer's ``tanh``, computed by :func:`_tanh` (within
+3 ulp of numpy's) so that it vectorises. Design, profile and measured figures:
+``docs/performance.md``.
 
 Entry points
 ------------
@@ -26,7 +29,7 @@ per axis (second-order axes — the paper's — take a scalar fast path, others 
 state-vector path), the three PID forms or any setpoint weights ``(b, c)``, finite or
 infinite derivative filter, with or without output limit, and the ``none``, ``pid`` and
 ``neural`` (any hidden size) compensators, on steps or trajectories with time-varying
-``theta``. Compensator *subclasses* (which could change the law, for example the
+``theta``, with or without per-sample gain schedules (``scheduled_gains``). Compensator *subclasses* (which could change the law, for example the
 activation) are not assumed to behave like their base: ``engine="auto"`` then falls back to
 the reference, and ``engine="kernel"`` refuses with a :class:`~dualaxis.errors.DesignError`.
 If numba cannot be imported, ``auto`` uses the reference too.
@@ -37,8 +40,9 @@ One compiled function (:func:`_kernel`) serves every configuration: the compensa
 is an integer code, plants are 2-D/1-D float arrays, settings are float arrays, and the
 mode (time series or metrics) is an integer, so there is one signature to compile. It is
 compiled on the first call (several seconds) and cached next to this module
-(``cache=True``), so later processes only load it. Candidates run in parallel
-(``prange``); ``fastmath`` is off so that results match the reference to rounding.
+(``cache=True``), so later processes only load it. Blocks of candidates run in
+parallel (``prange``); ``fastmath`` is off so that results match the reference to
+rounding.
 """
 
 from __future__ import annotations
