@@ -25,8 +25,8 @@ demo: $(VENV)/.installed
 	$(BIN)/dualaxis tune --angle 15 --compensator neural --baseline --seed 1 --out runs/demo
 
 lint: $(VENV)/.installed-test
-	$(BIN)/ruff check .
-	$(BIN)/ruff format --check .
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
 
 test: lint
 	$(BIN)/python -m pytest -q
