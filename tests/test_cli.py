@@ -188,3 +188,15 @@ def test_schedule_writes_table1_and_schedule(tmp_path):
     assert (out / "schedule.png").is_file() and (out / "results.json").is_file()
     p = run("schedule", "--angles", "0:90:0", "--out", out)
     assert p.returncode == 2 and "angles" in p.stderr
+
+
+def test_tune_specification_options(tmp_path):
+    out = tmp_path / "strict"
+    args = ["--compensator", "none", "--evaluations", "60", "--spec-rise-time", "1e-6"]
+    p = run("tune", *args, "--out", out, "--json")
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    assert res["spec"]["limits"]["rise_time"] == 1e-6
+    assert res["spec"]["x"]["rise_time"] is False and res["spec"]["met"] is False
+    p = run("tune", "--spec-overshoot", "-1", "--out", tmp_path / "never")
+    assert p.returncode == 2 and "overshoot" in p.stderr and "Traceback" not in p.stderr

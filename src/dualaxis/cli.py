@@ -101,6 +101,31 @@ def _print_evaluation(res: dict) -> None:
 
 
 DesignArg = Annotated[Path, typer.Argument(help="TOML design file.", show_default=False)]
+SpecRise = Annotated[
+    float, typer.Option("--spec-rise-time", help="Specification: rise time limit, s.")
+]
+SpecSettle = Annotated[
+    float, typer.Option("--spec-settling-time", help="Specification: 2 % settling time limit, s.")
+]
+SpecOvershoot = Annotated[
+    float, typer.Option("--spec-overshoot", help="Specification: overshoot limit, %.")
+]
+SpecSSE = Annotated[
+    float,
+    typer.Option(
+        "--spec-steady-state-error",
+        help="Specification: 'zero' steady-state error, fraction of the step.",
+    ),
+]
+
+
+def _fitness(paper_fitness: bool, rise: float, settle: float, overshoot: float, sse: float):
+    from .fitness import Fitness, Specification
+
+    spec = Specification(rise, settle, overshoot, sse)
+    return Fitness.paper(spec=spec) if paper_fitness else Fitness(spec=spec)
+
+
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of tables.")]
 
 
@@ -153,13 +178,11 @@ OptDesign = Annotated[
 ]
 
 
-def _tuning_problem(design: Path | None, angle, compensator, form, paper_fitness, sample_time):
+def _tuning_problem(design: Path | None, angle, compensator, form, fitness, sample_time):
     from .design import load_design
-    from .fitness import Fitness
     from .scenarios import StepScenario
     from .tuning import TuningProblem, default_bounds, make_compensator_structure
 
-    fitness = Fitness.paper() if paper_fitness else Fitness()
     if design is None:
         return (
             TuningProblem.paper(
@@ -267,6 +290,10 @@ def tune(
             help="Eqs. 21-23 as printed: no contour-error term, certificate only as the Eq. 22 penalty.",
         ),
     ] = False,
+    spec_rise_time: SpecRise = 1.2,
+    spec_settling_time: SpecSettle = 2.0,
+    spec_overshoot: SpecOvershoot = 5.0,
+    spec_steady_state_error: SpecSSE = 1e-3,
     form: Annotated[
         str | None, typer.Option(help="PID form without a design file: parallel | pi-d | i-pd.")
     ] = None,
@@ -295,7 +322,13 @@ def tune(
             15.0 if angle is None and design is None else angle,
             comp_kind,
             form,
-            paper_fitness,
+            _fitness(
+                paper_fitness,
+                spec_rise_time,
+                spec_settling_time,
+                spec_overshoot,
+                spec_steady_state_error,
+            ),
             sample_time,
         )
         kind = problem.system.compensator.kind
@@ -388,6 +421,10 @@ def schedule(
     paper_fitness: Annotated[
         bool, typer.Option("--paper-fitness", help="Eqs. 21-23 as printed.")
     ] = False,
+    spec_rise_time: SpecRise = 1.2,
+    spec_settling_time: SpecSettle = 2.0,
+    spec_overshoot: SpecOvershoot = 5.0,
+    spec_steady_state_error: SpecSSE = 1e-3,
     form: Annotated[str, typer.Option(help="PID form: parallel | pi-d | i-pd.")] = "parallel",
     out: Annotated[
         Path,
@@ -400,7 +437,6 @@ def schedule(
     """Tune every angle and write the gain schedule (the paper's Table 1)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from .fitness import Fitness
     from .runs import write_schedule_run
     from .tuning import parse_angles, tune_schedule
 
@@ -433,7 +469,13 @@ def schedule(
                 n_offspring=offspring,
                 popsize=popsize,
                 form=form,
-                fitness=Fitness.paper() if paper_fitness else Fitness(),
+                fitness=_fitness(
+                    paper_fitness,
+                    spec_rise_time,
+                    spec_settling_time,
+                    spec_overshoot,
+                    spec_steady_state_error,
+                ),
                 workers=workers,
                 progress=cb,
             )
