@@ -28,6 +28,12 @@ console = Console()
 err_console = Console(stderr=True)
 
 
+def _check_out(out: Path) -> None:
+    """Refuse an impossible output directory before any work is done."""
+    if out.exists() and not out.is_dir():
+        raise DesignError(f"--out {out} exists and is not a directory")
+
+
 def _fail(message: str, code: int = 2) -> None:
     err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
@@ -314,6 +320,7 @@ def tune(
     from .tuning import tune as run_tune
 
     try:
+        _check_out(out)
         comp_kind = compensator
         if comp_kind is None and design is None:
             comp_kind = "neural"
@@ -441,6 +448,7 @@ def schedule(
     from .tuning import parse_angles, tune_schedule
 
     try:
+        _check_out(out)
         grid = parse_angles(angles)
         with Progress(
             TextColumn("[bold]schedule"),
