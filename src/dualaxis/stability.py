@@ -567,11 +567,54 @@ def _sup(
     return best_f, best_w
 
 
+def _rational_mag_numpy(num, den, omega, variable: str, h: float) -> np.ndarray:
+    x = _frequency_variable(omega, variable, h)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.abs(_polyval(num, x)) / np.abs(_polyval(den, x))
+
+
+try:  # The tuner screens thousands of candidates a generation: one fused compiled pass.
+    import numba as _nb
+
+    @_nb.njit(cache=True, nogil=True, parallel=True)
+    def _rational_mag_compiled(num, den, omega, discrete, h):  # pragma: no cover - compiled
+        nb, nk = omega.shape
+        out = np.empty((nb, nk))
+        for b in _nb.prange(nb):
+            for k in range(nk):
+                w = omega[b, k]
+                if discrete:
+                    sn = np.sin(0.5 * w * h)
+                    x = complex(-2.0 * sn * sn, np.sin(w * h))
+                else:
+                    x = complex(0.0, w)
+                pn = complex(num[b, 0], 0.0)
+                for i in range(1, num.shape[1]):
+                    pn = pn * x + num[b, i]
+                pd = complex(den[b, 0], 0.0)
+                for i in range(1, den.shape[1]):
+                    pd = pd * x + den[b, i]
+                an, ad = abs(pn), abs(pd)
+                if ad == 0.0:
+                    out[b, k] = np.inf if an > 0.0 else np.nan
+                else:
+                    out[b, k] = an / ad
+        return out
+
+except ImportError:  # pragma: no cover - numba is a dependency; keep numpy working anyway
+    _rational_mag_compiled = None
+
+
 def _rational_mag(num: np.ndarray, den: np.ndarray, variable: str, h: float):
+    """``|num(x)/den(x)|`` at ``x = s = jw`` or ``x = w = exp(jwh) - 1`` (batched)."""
+    num = np.ascontiguousarray(num, dtype=float)
+    den = np.ascontiguousarray(den, dtype=float)
+
     def mag(omega: np.ndarray) -> np.ndarray:
-        x = _frequency_variable(omega, variable, h)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.abs(_polyval(num, x)) / np.abs(_polyval(den, x))
+        if _rational_mag_compiled is None:
+            return _rational_mag_numpy(num, den, omega, variable, h)
+        om = np.ascontiguousarray(np.broadcast_to(omega, (num.shape[0], np.shape(omega)[-1])))
+        return _rational_mag_compiled(num, den, om, variable == "w", float(h))
 
     return mag
 
