@@ -200,3 +200,23 @@ def test_tune_specification_options(tmp_path):
     assert res["spec"]["x"]["rise_time"] is False and res["spec"]["met"] is False
     p = run("tune", "--spec-overshoot", "-1", "--out", tmp_path / "never")
     assert p.returncode == 2 and "overshoot" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_out_directory_rules(tmp_path):
+    """A previous result is replaced whole (never merged); anything else is refused
+    before any work is done."""
+    out = tmp_path / "run"
+    base = ["--compensator", "none", "--evaluations", "30", "--out", out]
+    assert run("tune", *base).returncode == 0
+    (out / "stale.txt").write_text("old")
+    assert run("tune", *base).returncode == 0
+    assert not (out / "stale.txt").exists() and (out / "result.json").is_file()
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "thesis.tex").write_text("precious")
+    p = run("tune", "--compensator", "none", "--evaluations", "30", "--out", other)
+    assert p.returncode == 2 and "refusing to replace" in p.stderr
+    assert (other / "thesis.tex").read_text() == "precious"
+    for cmd in (("tune",), ("schedule",), ("reproduce", "--quick")):
+        p = run(*cmd, "--out", "/proc/dualaxis-cannot-write")
+        assert p.returncode == 2 and "cannot write" in p.stderr, (cmd, p.stderr)

@@ -28,12 +28,6 @@ console = Console()
 err_console = Console(stderr=True)
 
 
-def _check_out(out: Path) -> None:
-    """Refuse an impossible output directory before any work is done."""
-    if out.exists() and not out.is_dir():
-        raise DesignError(f"--out {out} exists and is not a directory")
-
-
 def _fail(message: str, code: int = 2) -> None:
     err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
@@ -185,9 +179,10 @@ OptDesign = Annotated[
 
 
 def _tuning_problem(design: Path | None, angle, compensator, form, fitness, sample_time):
+    from .compensators import make_compensator
     from .design import load_design
     from .scenarios import StepScenario
-    from .tuning import TuningProblem, default_bounds, make_compensator_structure
+    from .tuning import TuningProblem, default_bounds
 
     if design is None:
         return (
@@ -196,7 +191,7 @@ def _tuning_problem(design: Path | None, angle, compensator, form, fitness, samp
                 compensator,
                 form=form or "parallel",
                 fitness=fitness,
-                sample_time=sample_time or 1e-3,
+                sample_time=1e-3 if sample_time is None else sample_time,
             ),
             "paper-xy",
         )
@@ -209,7 +204,7 @@ def _tuning_problem(design: Path | None, angle, compensator, form, fitness, samp
         raise DesignError(
             "--sample-time and --form apply without a design file; edit the design instead"
         )
-    comp = make_compensator_structure(compensator or d.system.compensator.kind)
+    comp = make_compensator(compensator or d.system.compensator.kind)
     if comp.kind == d.system.compensator.kind:
         comp = d.system.compensator  # keep its settings (N, hidden, ...)
     system = d.system.with_compensator(comp)
@@ -315,12 +310,12 @@ def tune(
     """Tune PID gains (and compensator parameters) on a step along the line at θ."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from .runs import write_tune_run
+    from .runs import check_output_dir, write_tune_run
     from .tuning import CMAES_EVALUATIONS
     from .tuning import tune as run_tune
 
     try:
-        _check_out(out)
+        check_output_dir(out, "result.json")
         comp_kind = compensator
         if comp_kind is None and design is None:
             comp_kind = "neural"
@@ -444,11 +439,11 @@ def schedule(
     """Tune every angle and write the gain schedule (the paper's Table 1)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from .runs import write_schedule_run
+    from .runs import check_output_dir, write_schedule_run
     from .tuning import parse_angles, tune_schedule
 
     try:
-        _check_out(out)
+        check_output_dir(out, "schedule.json")
         grid = parse_angles(angles)
         with Progress(
             TextColumn("[bold]schedule"),
@@ -520,8 +515,10 @@ def reproduce(
     from .experiments import Settings
     from .experiments import reproduce as run_reproduction
     from .report import write_report
+    from .runs import check_output_dir
 
     try:
+        check_output_dir(out, "summary.json")
         settings = (Settings.quick if quick else Settings.full)(workers=workers, seed=seed)
         with Progress(
             TextColumn("{task.description}"),

@@ -42,9 +42,6 @@ FORMS: dict[str, tuple[float, float]] = {
     "i-pd": (0.0, 0.0),
 }
 
-#: Names of the three gains of one axis, in the order of a parameter vector.
-GAIN_NAMES = ("kp", "ki", "kd")
-
 
 @dataclass(frozen=True)
 class PIDStructure:

@@ -277,8 +277,10 @@ def _points_scenario(file: FilePath, base: FilePath | None) -> TrajectoryScenari
             rows = list(csv.DictReader(fh))
     except OSError as exc:
         raise DesignError(f"scenario.file: cannot read {path}: {exc.strerror}") from None
-    if not rows or not {"t", "x", "y"} <= set(rows[0]):
-        raise DesignError(f"scenario.file {path} must be a CSV with columns t, x, y [, theta]")
+    if len(rows) < 2 or not {"t", "x", "y"} <= set(rows[0]):
+        raise DesignError(
+            f"scenario.file {path} must be a CSV with columns t, x, y [, theta] and at least 2 rows"
+        )
     try:
         cols = {
             k: np.array([float(r[k]) for r in rows]) for k in rows[0] if k in "t x y theta".split()
@@ -290,7 +292,7 @@ def _points_scenario(file: FilePath, base: FilePath | None) -> TrajectoryScenari
         raise DesignError(
             f"scenario.file {path}: t must increase strictly and all values be finite"
         )
-    theta = cols.get("theta", tangent_angle(cols["x"], cols["y"]))
+    theta = cols["theta"] if "theta" in cols else tangent_angle(cols["x"], cols["y"])
 
     def interp(v):
         return lambda tt: np.interp(tt, t - t[0], v)

@@ -28,7 +28,8 @@ def scenario_angles(scenario, sample_time: float) -> np.ndarray | float:
 def certify_design(design: Design) -> dict:
     """The stability report of a design as a JSON-ready dict."""
     theta = scenario_angles(design.scenario, design.system.sample_time)
-    cert = certify(design.system, design.params_2d, theta)
+    with np.errstate(all="ignore"):  # huge or unstable gains: the report says so, not numpy
+        cert = certify(design.system, design.params_2d, theta)
     return cert.to_dict(0)
 
 
@@ -54,7 +55,8 @@ def evaluate_design(design: Design) -> dict:
     system = design.system
     stability = certify_design(design)
     _require_nominal(system, stability)
-    result = simulate(system, design.params_2d, design.scenario)
+    with np.errstate(all="ignore"):
+        result = simulate(system, design.params_2d, design.scenario)
     if not np.all(np.isfinite(result.x)) or not np.all(np.isfinite(result.y)):
         raise DesignError("the simulation diverged (non-finite positions); check gains and limits")
     if isinstance(design.scenario, StepScenario):

@@ -44,7 +44,7 @@ def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = N
     axis
         ``"x"`` or ``"y"``.
     spec
-        A :class:`~dualaxis.fitness.Specification` to draw the 2 % band and 5 % overshoot.
+        A :class:`~dualaxis.fitness.Specification` to draw the 2 % band and the overshoot limit.
     label
         Axis label for the title (e.g. ``"X"``).
     """
@@ -61,7 +61,11 @@ def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = N
         if spec is not None and target != 0:
             ax.axhspan(target * 0.98, target * 1.02, color="0.85", zorder=0, label="±2 % band")
             ax.axhline(
-                target * (1 + spec.overshoot / 100), color="r", ls=":", lw=1, label="5 % overshoot"
+                target * (1 + spec.overshoot / 100),
+                color="r",
+                ls=":",
+                lw=1,
+                label=f"{spec.overshoot:g} % overshoot limit",
             )
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{label or axis.upper()} position (m)")

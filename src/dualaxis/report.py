@@ -28,7 +28,6 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .errors import DesignError
 from .experiments.common import VERDICTS, Claim, fmt
 from .experiments.reproduce import PAPER, Reproduction
 
@@ -251,15 +250,10 @@ def write_report(rep: Reproduction, out_dir) -> list[Path]:
     ``summary.json``), which is replaced. Any other non-empty directory is refused with a
     :class:`DesignError` rather than overwritten.
     """
+    from .runs import check_output_dir
+
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise DesignError(f"--out {out} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (out / "summary.json").is_file():
-        raise DesignError(
-            f"--out {out} is a non-empty directory without a previous report (summary.json); "
-            "refusing to replace it"
-        )
-    parent = out.resolve().parent
+    parent = check_output_dir(out, "summary.json")
     parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
     try:

@@ -27,20 +27,58 @@ from .figures import (
 from .jsonio import dumps
 from .kernel import run as simulate_run
 
-__all__ = ["comparison_rows", "staged_directory", "write_schedule_run", "write_tune_run"]
+__all__ = [
+    "check_output_dir",
+    "comparison_rows",
+    "staged_directory",
+    "write_schedule_run",
+    "write_tune_run",
+]
 
 
-@contextmanager
-def staged_directory(out: Path):
-    """Yield a temporary folder; on success move its files into ``out`` (created if
-    needed), on failure delete it and leave ``out`` as it was."""
+def check_output_dir(out: Path, marker: str) -> Path:
+    """Refuse an output directory that cannot be (re)written, before any work is done.
+
+    ``out`` may not exist yet, be empty, or hold a previous result of the same command
+    (recognised by its ``marker`` file, e.g. ``result.json``), which will be replaced.
+    Anything else — a file, a non-empty directory of something else, an unwritable
+    place — raises :class:`DesignError`. Returns the directory that will hold the
+    staging folder.
+    """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise DesignError(f"--out {out} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()) and not (out / marker).is_file():
+        raise DesignError(
+            f"--out {out} is a non-empty directory without a previous result ({marker}); "
+            "refusing to replace it"
+        )
     parent = out.resolve().parent
+    probe = parent
+    while not probe.exists():
+        probe = probe.parent
+    try:  # access() says yes to root everywhere: really create (and remove) a folder
+        if not probe.is_dir():
+            raise OSError("not a directory")
+        os.rmdir(tempfile.mkdtemp(prefix=f".{out.name}.probe-", dir=probe))
+    except OSError:
+        raise DesignError(f"--out {out}: cannot write in {probe}") from None
+    return parent
+
+
+@contextmanager
+def staged_directory(out: Path, marker: str):
+    """Yield an empty temporary folder beside ``out``; on success it *replaces* ``out``
+    whole (a previous result is swapped out, never merged with), on failure it is deleted
+    and ``out`` is left as it was. See :func:`check_output_dir` for what is refused."""
+    out = Path(out)
+    parent = check_output_dir(out, marker)
     try:
         parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
     except OSError as exc:
         raise DesignError(f"cannot write to {parent}: {exc.strerror}") from None
     try:
@@ -48,15 +86,15 @@ def staged_directory(out: Path):
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    out.mkdir(exist_ok=True)
-    for item in sorted(tmp.rglob("*")):
-        rel = item.relative_to(tmp)
-        dest = out / rel
-        if item.is_dir():
-            dest.mkdir(exist_ok=True)
-        else:
-            os.replace(item, dest)
-    shutil.rmtree(tmp, ignore_errors=True)
+    final = out.resolve()
+    if final.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=parent))
+        old.rmdir()
+        final.rename(old)
+        tmp.rename(final)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        tmp.rename(final)
 
 
 def _um(v):
@@ -102,7 +140,7 @@ def write_tune_run(out: Path, runs: dict) -> dict:
     for n, r in runs.items():
         with np.errstate(all="ignore"):
             sims[n] = simulate_run(r.problem.system, r.params[None, :], r.problem.scenario)
-    with staged_directory(out) as tmp:
+    with staged_directory(out, "result.json") as tmp:
         for n, r in runs.items():
             d = tmp if n == main else tmp / n
             d.mkdir(exist_ok=True)
@@ -123,7 +161,7 @@ def write_tune_run(out: Path, runs: dict) -> dict:
 def write_schedule_run(out: Path, schedule, results: list[dict]) -> None:
     """Write ``table1.csv``, ``schedule.json``, ``results.json`` (per angle) and
     ``schedule.png`` into ``out``."""
-    with staged_directory(out) as tmp:
+    with staged_directory(out, "schedule.json") as tmp:
         schedule.to_csv(tmp / "table1.csv")
         schedule.to_json(tmp / "schedule.json")
         (tmp / "results.json").write_text(dumps(results) + "\n", encoding="utf-8")

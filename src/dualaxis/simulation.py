@@ -133,7 +133,7 @@ def simulate(
         :class:`~dualaxis.scenarios.Reference` on the system's sample grid.
     scheduled_gains
         Optional ``(K+1, 6)`` PID gains ``[kp_x, ki_x, kd_x, kp_y, ki_y, kd_y]`` per sample
-        (gain scheduling by the tangent angle, see :mod:`dualaxis.scheduling`). They replace
+        (gain scheduling by the tangent angle, see :class:`dualaxis.tuning.GainSchedule`). They replace
         the first six columns of ``params`` at every step, for every candidate. The
         integral term stays in position form ``ki[k] I[k]``, so a gain change moves the
         command at once; schedules interpolate smoothly in angle, which keeps that small.

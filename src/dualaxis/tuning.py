@@ -18,12 +18,12 @@ import platform as _platform
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 
 import numpy as np
 
-from .compensators import Compensator, NeuralCompensator, NoCompensator, PIDCompensator
+from .compensators import Compensator, NeuralCompensator, PIDCompensator, make_compensator
 from .controllers import PIDStructure
 from .design import Design
 from .errors import DesignError
@@ -91,16 +91,6 @@ def default_bounds(system: DualAxisSystem) -> Bounds:
     return Bounds(np.array(lo), np.array(hi), tuple(sc), names=system.param_names)
 
 
-def make_compensator_structure(kind: str) -> Compensator:
-    if kind == "none":
-        return NoCompensator()
-    if kind == "pid":
-        return PIDCompensator()
-    if kind == "neural":
-        return NeuralCompensator()
-    raise DesignError(f"unknown compensator {kind!r}; choose none, pid or neural")
-
-
 @dataclass(frozen=True)
 class TuningProblem:
     """What to tune: a loop structure, the step it is scored on, the fitness and the box.
@@ -140,9 +130,7 @@ class TuningProblem:
     ) -> TuningProblem:
         """The paper's problem: ``platform`` at 1 kHz, a ``duration`` s step of
         ``amplitude`` m along ``angle_deg``, default fitness and search box."""
-        comp = (
-            make_compensator_structure(compensator) if isinstance(compensator, str) else compensator
-        )
+        comp = make_compensator(compensator) if isinstance(compensator, str) else compensator
         px, py = platform_preset(platform)
         s = PIDStructure(form=form)
         system = DualAxisSystem(px, py, sample_time, s, s, comp)
@@ -300,8 +288,8 @@ class TuneResult:
         return bool(v["x"]["met"][0] and v["y"]["met"][0])
 
     def certified(self) -> bool:
-        c = self.evaluation.certificate
-        return bool(np.asarray(c.paper_certified)[0])
+        """Whether the certificate the fitness uses passes (g1-g3 < 1, or the loop gain)."""
+        return bool(self.problem.fitness.certified(self.evaluation.certificate)[0])
 
     def to_dict(self) -> dict:
         ev = self.evaluation
@@ -470,7 +458,7 @@ def tune(
     # Budgets given as optimiser settings are the same thing as these arguments.
     generations = opt_settings.pop("max_generations", generations)
     evaluations = opt_settings.pop("max_evaluations", evaluations)
-    if optimizer == "ep" and generations is None:
+    if optimizer == "ep" and generations is None and evaluations is None:
         generations = 25
     if optimizer == "cmaes" and evaluations is None and generations is None:
         evaluations = CMAES_EVALUATIONS
@@ -708,6 +696,14 @@ def tune_schedule(
     schedule is repeatable whatever the number of workers.
     """
     angles = np.sort(np.asarray(angles_deg, float))
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise DesignError(f"seed must be a non-negative integer, got {seed!r}")
+    for name, v in (("generations", generations), ("evaluations", evaluations)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise DesignError(f"{name} must be a positive integer, got {v!r}")
+    for name, v in (("n_parents", n_parents), ("n_offspring", n_offspring), ("popsize", popsize)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise DesignError(f"{name} must be a positive integer, got {v!r}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise DesignError(f"workers must be a positive integer, got {workers!r}")
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(angles.size)]
@@ -779,4 +775,4 @@ def tune_schedule(
     return sched, results
 
 
-__all__ += ["parse_angles", "replace"]
+__all__ += ["parse_angles"]
