@@ -524,3 +524,23 @@ def test_cmaes_ipop_restarts_use_the_budget_and_escape_a_local_optimum():
     assert ipop.restarts_done >= 1
     sizes = [p for _, _, p in ipop.restart_log]
     assert sizes == sorted(sizes) and sizes[0] > plain.popsize
+
+
+@pytest.mark.parametrize("name", ["ep", "cmaes"])
+def test_a_run_where_nothing_is_feasible_ends(name):
+    """If every candidate is rejected for many generations the run must end (not spin
+    forever without spending its evaluation budget)."""
+    from dualaxis.evolution import MAX_EMPTY_GENERATIONS, Bounds, make_optimizer, run
+
+    b = Bounds(np.zeros(3), np.ones(3))
+    calls = {"n": 0}
+
+    def feasible(x):
+        calls["n"] += 1
+        # the first draws are feasible, then nothing is
+        return np.full(x.shape[0], calls["n"] <= 1)
+
+    opt = make_optimizer(name, b, seed=0, feasible=feasible, max_evaluations=10_000)
+    res = run(opt, lambda x: -np.sum(x**2, axis=1), max_generations=10_000)
+    assert "no feasible candidate" in res.stop_reason
+    assert res.generation <= 1 + MAX_EMPTY_GENERATIONS + 1

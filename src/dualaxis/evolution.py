@@ -289,6 +289,10 @@ class OptimizationResult:
     optimizer: str
 
 
+#: Consecutive generations with no feasible candidate after which a run stops (CMA-ES:
+#: restarts, if it has restarts left).
+MAX_EMPTY_GENERATIONS = 10
+
 # --------------------------------------------------------------------------- validation
 
 
@@ -384,6 +388,7 @@ class Optimizer(abc.ABC):
         self.feasible = feasible
         self.max_resamples = _int_setting(max_resamples, f"{self.name}.max_resamples", 0)
         self.xi = _float_setting(xi, f"{self.name}.xi", low=0.0, open_low=False)
+        self._empty_generations = 0
         if not isinstance(xi_relative, bool):
             raise DesignError(f"{self.name}.xi_relative must be true or false")
         self.xi_relative = xi_relative
@@ -432,6 +437,7 @@ class Optimizer(abc.ABC):
         self.generation += 1
         self.evaluations += f.size
         self.discarded += self._gen_discarded
+        self._empty_generations = 0 if f.size else self._empty_generations + 1
         parents_f, sig, sig_lo, sig_hi = self._tell_internal(f)
         self._record(parents_f, sig, sig_lo, sig_hi)
         self._check_stop(parents_f)
@@ -540,7 +546,14 @@ class Optimizer(abc.ABC):
             return
         spread = float(pf.max() - pf.min()) if pf.size and np.all(np.isfinite(pf)) else math.inf
         limit = self.xi * abs(float(pf.max())) if self.xi_relative and pf.size else self.xi
-        if spread < limit:
+        if self._empty_generations >= MAX_EMPTY_GENERATIONS:
+            # Without this a run whose distribution sits where nothing is feasible never
+            # spends its evaluation budget and never ends (seen with CMA-ES).
+            self._stop_reason = (
+                f"no feasible candidate in {MAX_EMPTY_GENERATIONS} consecutive generations "
+                f"(generation {self.generation})"
+            )
+        elif spread < limit:
             what = f"xi |best| = {limit:.3g}" if self.xi_relative else f"xi = {self.xi:g}"
             self._stop_reason = (
                 f"fitness spread over the parents {spread:.3g} < {what} "

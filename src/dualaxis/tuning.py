@@ -363,7 +363,7 @@ CMAES_RESTARTS = 9
 #: CMA-ES initial step of the compensator dimensions relative to the PID gains', and its
 #: step around a warm start (unit-box coordinates): as for EP, start near "no compensation".
 CMAES_COMPENSATOR_STD = 0.04
-CMAES_WARM_SIGMA = 0.05
+CMAES_WARM_SIGMA = 0.005
 
 
 def _cmaes_defaults(problem: TuningProblem, s: dict, warm_start, seed) -> str:
