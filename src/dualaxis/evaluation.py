@@ -8,6 +8,7 @@ import numpy as np
 
 from .design import Design
 from .errors import DesignError
+from .metrics import contour_stats
 from .metrics import evaluate as evaluate_metrics
 from .scenarios import StepScenario
 from .simulation import simulate
@@ -78,8 +79,6 @@ def evaluate_design(design: Design) -> dict:
     path = getattr(design.scenario, "path", None)
     if path is not None:
         dist = path.distance(result.x[0], result.y[0])
-        out["true_contour_error"] = {
-            "max": float(np.max(dist)),
-            "rms": float(np.sqrt(np.mean(dist**2))),
-        }
+        stats = contour_stats(result.t, dist)  # same definitions as the Eq. 1 statistics
+        out["true_contour_error"] = {k: float(stats[k]) for k in ("max", "rms", "iae")}
     return out
