@@ -69,8 +69,9 @@ def _print_stability(st: dict) -> None:
 def _print_evaluation(res: dict) -> None:
     t = Table(title="Axis step metrics", show_header=True)
     t.add_column("axis")
-    for col in ("rise time (s)", "settling 2 % (s)", "overshoot (%)", "steady-state error (µm)"):
+    for col in ("rise time (s)", "settling 2 % (s)", "overshoot (%)", "steady-state error"):
         t.add_column(col, justify="right")
+    units = {slot: res["platform"][slot].get("unit", "m") for slot in ("x", "y")}
     for slot in ("x", "y"):
         a = res["axes"][slot]
         label = f"{slot} ({res['platform'][slot]['name']})"
@@ -81,20 +82,23 @@ def _print_evaluation(res: dict) -> None:
             _fmt(a["rise_time"]),
             _fmt(a["settling_time"]),
             _fmt(a["overshoot"]),
-            _fmt(a["steady_state_error"], 1e6),
+            f"{_fmt(a['steady_state_error'], 1e6)} µ{units[slot]}",
         )
     console.print(t)
     c = res["contour_error"]
+    # Both axes in m: µm. Mixed axes (the polisher's phi in rad): micro-units of the axes.
+    u = "m" if units["x"] == units["y"] == "m" else "-units"
     line = (
-        f"contour error (Eq. 1): max {_fmt(c['max'], 1e6)} µm, rms {_fmt(c['rms'], 1e6)} µm, "
-        f"IAE {_fmt(c['iae'], 1e6)} µm·s;  cross-covariance C_xy {_fmt(res['cross_covariance'])} m²"
+        f"contour error (Eq. 1): max {_fmt(c['max'], 1e6)} µ{u}, rms {_fmt(c['rms'], 1e6)} µ{u}, "
+        f"IAE {_fmt(c['iae'], 1e6)} µ{u}·s;  cross-covariance C_xy {_fmt(res['cross_covariance'])}"
+        + (" m²" if u == "m" else "")
     )
     console.print(line, highlight=False)
     if "true_contour_error" in res:
         tc = res["true_contour_error"]
         console.print(
-            f"true (nearest-point) contour error: max {_fmt(tc['max'], 1e6)} µm, "
-            f"rms {_fmt(tc['rms'], 1e6)} µm",
+            f"true (nearest-point) contour error: max {_fmt(tc['max'], 1e6)} µ{u}, "
+            f"rms {_fmt(tc['rms'], 1e6)} µ{u}",
             highlight=False,
         )
     _print_stability(res["stability"])

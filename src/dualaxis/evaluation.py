@@ -67,8 +67,8 @@ def evaluate_design(design: Design) -> dict:
     metrics = evaluate_metrics(result, targets).to_dict(0)
     out = {
         "platform": {
-            "x": system.plant_x.as_dict(),
-            "y": system.plant_y.as_dict(),
+            "x": {**system.plant_x.as_dict(), "unit": system.plant_x.unit},
+            "y": {**system.plant_y.as_dict(), "unit": system.plant_y.unit},
             "preset": design.platform,
         },
         "sample_time": system.sample_time,
