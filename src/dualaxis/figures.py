@@ -67,7 +67,11 @@ def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = N
                 lw=1,
                 label=f"{spec.overshoot:g} % overshoot limit",
             )
-    ax.set_xlabel("time (s)")
+    # Tuned drives rise in milliseconds on multi-second runs: a symmetric-log time axis
+    # shows the transient and the settled tail in one view.
+    ax.set_xscale("symlog", linthresh=0.05)
+    ax.set_xlim(left=0.0)
+    ax.set_xlabel("time (s, linear to 0.05 s, then logarithmic)")
     ax.set_ylabel(f"{label or axis.upper()} position (m)")
     ax.set_title(f"{label or axis.upper()}-axis step response")
     ax.grid(True, alpha=0.3)
@@ -80,10 +84,11 @@ def contour_error_figure(runs: dict, title: str = "Contour error (Eq. 1)"):
     fig, ax = plt.subplots(figsize=(7.5, 4.2), constrained_layout=True)
     for name, res in runs.items():
         ax.plot(res.t, 1e6 * res.contour_error[0], label=name)
-    ax.set_xlabel("time (s)")
+    ax.set_xlabel("time (s, linear to 0.05 s, then logarithmic)")
     ax.set_ylabel("contour error ε (µm)")
     ax.set_title(title)
     ax.set_xscale("symlog", linthresh=0.05)
+    ax.set_xlim(left=0.0)
     ax.grid(True, alpha=0.3)
     ax.legend()
     return fig
