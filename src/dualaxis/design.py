@@ -48,6 +48,7 @@ from .system import DualAxisSystem
 __all__ = [
     "Design",
     "arc_scenario",
+    "atomic_write_text",
     "design_to_dict",
     "load_design",
     "parse_design",
@@ -410,12 +411,17 @@ def design_to_dict(design: Design) -> dict:
     return out
 
 
-def save_design(design: Design, path: str | FilePath) -> None:
-    """Write ``design`` as TOML, atomically (no half-written file on failure)."""
-    import tomli_w
-
-    text = tomli_w.dumps(design_to_dict(design))
+def atomic_write_text(path: str | FilePath, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename, so a failure
+    never leaves a half-written file."""
     target = FilePath(path)
     tmp = target.with_name(target.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(target)
+
+
+def save_design(design: Design, path: str | FilePath) -> None:
+    """Write ``design`` as TOML, atomically (no half-written file on failure)."""
+    import tomli_w
+
+    atomic_write_text(path, tomli_w.dumps(design_to_dict(design)))

@@ -25,7 +25,7 @@ import numpy as np
 
 from .compensators import Compensator, NeuralCompensator, PIDCompensator, make_compensator
 from .controllers import PIDStructure
-from .design import Design
+from .design import Design, atomic_write_text
 from .errors import DesignError
 from .evolution import (
     Bounds,
@@ -576,7 +576,7 @@ class GainSchedule:
         }
 
     def to_json(self, path) -> None:
-        _atomic_write(path, json.dumps(self.to_dict(), indent=2))
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=2))
 
     @staticmethod
     def from_json(path) -> GainSchedule:
@@ -613,14 +613,7 @@ class GainSchedule:
                     ]
                 )
             )
-        _atomic_write(path, "\n".join(lines) + "\n")
-
-
-def _atomic_write(path, text: str) -> None:
-    target = FilePath(path)
-    tmp = target.with_name(target.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(target)
+        atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 def _tune_one(job: dict) -> dict:

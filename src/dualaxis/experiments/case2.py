@@ -30,6 +30,7 @@ from .common import (
     fmt,
     jsonable,
     seeds_for,
+    tune_with_progress,
 )
 from .paper import TABLE1, TABLE2
 
@@ -96,7 +97,7 @@ def tune_case2(
 
     Returns the :class:`dualaxis.tuning.TuneResult`.
     """
-    from ..tuning import TuningProblem, tune
+    from ..tuning import TuningProblem
 
     problem = TuningProblem.paper(
         settings.case2_angle,
@@ -106,23 +107,15 @@ def tune_case2(
         form=settings.form,
         fitness=settings.fitness if fitness is None else fitness,
     )
-    total = settings.case2_generations
-    task = f"Case 2: tuning the neural compensator{label}"
-
-    def cb(rec):
-        progress(task, rec.generation, total)
-
-    progress(task, 0, total)
-    ep = settings.optimizer == "ep"
-    return tune(
+    return tune_with_progress(
         problem,
-        optimizer=settings.optimizer,
+        settings,
+        task=f"Case 2: tuning the neural compensator{label}",
         seed=seeds_for(settings.seed, ["case2", "case2_alt"])["case2_alt" if label else "case2"],
-        generations=total,
-        n_parents=settings.case2_parents if ep else None,
-        n_offspring=settings.case2_offspring if ep else None,
-        popsize=None if ep else settings.case2_parents * settings.case2_offspring,
-        callback=cb,
+        generations=settings.case2_generations,
+        parents=settings.case2_parents,
+        offspring=settings.case2_offspring,
+        progress=progress,
         warm_start=warm_start,
     )
 

@@ -49,6 +49,7 @@ from .common import (
     fmt,
     jsonable,
     seeds_for,
+    tune_with_progress,
 )
 from .paper import CASE4_CHAR_POLY, CASE4_GAINS, CASE4_PID_COMPENSATOR, SPEC_POLISHER
 
@@ -174,7 +175,7 @@ def tune_compensator(
     """EP on the compensator parameters alone, the printed PID gains fixed, on a step of
     ``case4_amplitude`` at ``case4_tune_angle``; the paper's fitness with the Case 4
     specification normalising rise time and overshoot. Returns a ``TuneResult``."""
-    from ..tuning import TuningProblem, tune
+    from ..tuning import TuningProblem
 
     problem = TuningProblem(
         system=system,
@@ -184,23 +185,15 @@ def tune_compensator(
         bounds=fixed_gain_bounds(system, polisher_gains()),
         fitness=case4_fitness(settings),
     )
-    total = settings.case4_generations
-    task = f"Case 4: tuning the {label or system.compensator.kind} compensator"
-
-    def cb(rec):
-        progress(task, rec.generation, total)
-
-    progress(task, 0, total)
-    ep = settings.optimizer == "ep"
-    return tune(
+    return tune_with_progress(
         problem,
-        optimizer=settings.optimizer,
+        settings,
+        task=f"Case 4: tuning the {label or system.compensator.kind} compensator",
         seed=seed,
-        generations=total,
-        n_parents=settings.case4_parents if ep else None,
-        n_offspring=settings.case4_offspring if ep else None,
-        popsize=None if ep else settings.case4_parents * settings.case4_offspring,
-        callback=cb,
+        generations=settings.case4_generations,
+        parents=settings.case4_parents,
+        offspring=settings.case4_offspring,
+        progress=progress,
         platform="watch-polisher",
     )
 

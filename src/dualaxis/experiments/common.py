@@ -398,6 +398,41 @@ def angle_label(a: float) -> str:
     return f"{a:g}°"
 
 
+def tune_with_progress(
+    problem,
+    settings: Settings,
+    *,
+    task: str,
+    seed: int,
+    generations: int,
+    parents: int,
+    offspring: int,
+    progress: Progress = _no_progress,
+    **kwargs,
+):
+    """:func:`dualaxis.tuning.tune` with the settings' optimiser, reporting each generation
+    to ``progress`` under ``task``. EP gets ``parents`` x ``offspring``; CMA-ES the same
+    number of candidates as its population."""
+    from ..tuning import tune
+
+    def cb(rec):
+        progress(task, rec.generation, generations)
+
+    progress(task, 0, generations)
+    ep = settings.optimizer == "ep"
+    return tune(
+        problem,
+        optimizer=settings.optimizer,
+        seed=seed,
+        generations=generations,
+        n_parents=parents if ep else None,
+        n_offspring=offspring if ep else None,
+        popsize=None if ep else parents * offspring,
+        callback=cb,
+        **kwargs,
+    )
+
+
 def seeds_for(seed: int, names: Sequence[str]) -> dict[str, int]:
     """Independent, repeatable seeds for named sub-runs of one master seed."""
     kids = np.random.SeedSequence(seed).spawn(len(names))
