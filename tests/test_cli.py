@@ -220,3 +220,24 @@ def test_out_directory_rules(tmp_path):
     for cmd in (("tune",), ("schedule",), ("reproduce", "--quick")):
         p = run(*cmd, "--out", "/proc/dualaxis-cannot-write")
         assert p.returncode == 2 and "cannot write" in p.stderr, (cmd, p.stderr)
+
+
+def test_tune_paper_fitness_form_sample_time_and_angle(tmp_path):
+    import tomllib
+
+    out = tmp_path / "opts"
+    args = ["--compensator", "none", "--evaluations", "40", "--paper-fitness"]
+    args += ["--form", "i-pd", "--sample-time", "2e-3", "--angle", "30"]
+    p = run("tune", *args, "--out", out, "--json")
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    fit = res["settings"]["fitness"]
+    assert fit["contour_weight"] == 0.0 and fit["constraint"] == "penalty"
+    assert res["angle_deg"] == 30.0
+    design = tomllib.loads((out / "design.toml").read_text())
+    assert design["sample_time"] == 2e-3
+    assert design["controller"]["x"]["form"] == "i-pd"
+    assert design["scenario"]["angle_deg"] == 30.0
+    for bad, msg in ((["--sample-time", "0"], "sample_time"), (["--form", "pd"], "form")):
+        p = run("tune", *bad, "--out", tmp_path / "never")
+        assert p.returncode == 2 and msg in p.stderr and "Traceback" not in p.stderr
