@@ -828,12 +828,12 @@ def test_paper_only_screening_agrees_with_the_full_certificate():
 @pytest.mark.parametrize("variable", ["s", "w"])
 def test_compiled_magnitude_sweep_equals_numpy(variable):
     """The fused compiled |num/den| sweep used in the H-inf search equals the numpy path."""
-    from dualaxis.stability import _rational_mag, _rational_mag_numpy
+    from dualaxis.stability import rational_magnitude, rational_magnitude_numpy
 
     rng = np.random.default_rng(3)
     num = rng.normal(size=(40, 3))
     den = rng.normal(size=(40, 5))
     omega = np.exp(rng.uniform(-3, 3, size=(40, 200)))
-    ref = _rational_mag_numpy(num, den, omega, variable, 1e-3)
-    got = _rational_mag(num, den, variable, 1e-3)(omega)
+    ref = rational_magnitude_numpy(num, den, omega, variable, 1e-3)
+    got = rational_magnitude(num, den, variable, 1e-3)(omega)
     np.testing.assert_allclose(got, ref, rtol=1e-12)

@@ -1,0 +1,266 @@
+"""The small-gain stability certificate of a population (Eqs. 14-19, METHOD.md section 5).
+
+:func:`certify` combines the nominal stability of the two PID axis loops
+(:mod:`~dualaxis.stability.nominal`), their H-infinity norms (:mod:`~dualaxis.stability.hinf`)
+and the compensator's gain bounds (:mod:`~dualaxis.stability.compensator_terms`, the only
+place that depends on the compensator kind) into the paper's conditions ``g1, g2, g3``
+(:mod:`~dualaxis.stability.small_gain`), the direct loop gain and the stability of the
+coupled loop. See ``docs/stability.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..system import DualAxisSystem
+from .compensator_terms import (
+    constant_angle_loop_gain,
+    error_gain_bound,
+    is_uncoupled,
+    linear_compensator,
+    screens_with_lower_bounds,
+    static_gain_bound,
+)
+from .domains import MIN_DECAY, check_domain
+from .hinf import hinf_in_variable
+from .loops import axis_loops, coupled_polynomials
+from .nominal import loop_summary, summarise_roots
+from .polynomials import degree, polyadd
+from .small_gain import angle_weights, frozen_angles, paper_conditions, safe_mul
+
+__all__ = ["Certificate", "certify"]
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Stability certificate of a population; every array field is ``(B,)``.
+
+    Attributes
+    ----------
+    domain : ``"discrete"`` or ``"continuous"``
+    nominal_stable_x, nominal_stable_y, nominal_stable : PID loops without compensator
+    spectral_x, spectral_y : ``max |z|`` (discrete) or ``max Re s`` (rad/s, continuous)
+    hinf_x, hinf_y : ``||H_x||_inf``, ``||H_y||_inf`` (m/V); inf when unstable
+    peak_freq_x, peak_freq_y : frequency of those peaks, rad/s
+    gamma_c : the compensator's static gain bound (``compensator.gain_bound``)
+    gamma_eps : L2 gain bound of the operator ``eps -> d`` (V/m)
+    g1, g2, g3 : the paper's Eqs. 15, 17, 19
+    loop_gain : the direct small-gain loop gain (METHOD.md section 5)
+    paper_certified : nominal and ``g1, g2, g3 < 1``
+    loop_certified : nominal and ``loop_gain < 1``
+    coupled_stable : stability of the coupled linear(ised) loop (see :func:`certify`)
+    """
+
+    domain: str
+    nominal_stable_x: np.ndarray
+    nominal_stable_y: np.ndarray
+    nominal_stable: np.ndarray
+    spectral_x: np.ndarray
+    spectral_y: np.ndarray
+    hinf_x: np.ndarray
+    hinf_y: np.ndarray
+    peak_freq_x: np.ndarray
+    peak_freq_y: np.ndarray
+    gamma_c: np.ndarray
+    gamma_eps: np.ndarray
+    g1: np.ndarray
+    g2: np.ndarray
+    g3: np.ndarray
+    loop_gain: np.ndarray
+    paper_certified: np.ndarray
+    loop_certified: np.ndarray
+    coupled_stable: np.ndarray
+
+    @property
+    def certified(self) -> np.ndarray:
+        """``(B,)`` bool: either certificate holds."""
+        return self.paper_certified | self.loop_certified
+
+    def __len__(self) -> int:
+        return int(self.nominal_stable.shape[0])
+
+    def to_dict(self, i: int = 0) -> dict:
+        """Candidate ``i`` as JSON-ready values (bools, floats; non-finite -> ``None``)."""
+        out: dict = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, str):
+                out[f.name] = v
+                continue
+            x = np.asarray(v)[i]
+            if x.dtype == bool:
+                out[f.name] = bool(x)
+            else:
+                x = float(x)
+                out[f.name] = x if math.isfinite(x) else None
+        return out
+
+
+def certify(
+    system: DualAxisSystem,
+    params: np.ndarray,
+    theta,
+    *,
+    domain: str = "discrete",
+    min_decay: float = MIN_DECAY,
+    paper_only: bool = False,
+) -> Certificate:
+    """Small-gain stability certificate of each candidate (Section 3.1, METHOD.md section 5).
+
+    Parameters
+    ----------
+    system
+        Plants, sample time, PID structures and compensator structure.
+    params
+        ``(P,)`` or ``(B, P)`` parameter vectors.
+    theta
+        Contour angle in rad, or an array of angles (a trajectory's tangent angles).
+    domain
+        ``"discrete"`` (the sampled-data loop that is simulated) or ``"continuous"``
+        (the paper's analysis).
+    min_decay
+        Stability margin (1/s) of the nominal roots.
+    paper_only
+        Compute only what the paper's conditions need (nominal stability, the H-infinity
+        norms, ``gamma_c``, ``gamma_eps``, ``g1..g3``) — the tuner's fast screening path.
+        ``loop_gain`` is then NaN (``loop_certified`` false) and ``coupled_stable`` is
+        the nominal stability.
+
+    Returns
+    -------
+    Certificate
+        With ``C_x = sin theta``, ``C_y = cos theta``, ``gamma_eps`` the gain of
+        ``eps -> d`` (``gamma_c sqrt(1 + max|D|^2)`` for ``neural``, ``||C_c||_inf`` for
+        ``pid`` — infinite with integral action — and 0 for ``none``):
+
+        * ``g1 = gamma_eps C_x^2 ||H_x||``, ``g2 = gamma_eps C_y^2 ||H_y||``,
+          ``g3 = a2x a2y`` with ``a2x = gamma_eps |C_x C_y| ||H_x|| / (1 - g1)``,
+          ``a2y = gamma_eps |C_x C_y| ||H_y|| / (1 - g2)`` (``inf`` if ``g1`` or ``g2 >= 1``);
+        * ``loop_gain``: with ``M = C_x^2 H_x + C_y^2 H_y``, ``gamma_c ||[1; D] M||`` for
+          ``neural``, ``||C_c M||`` for ``pid``, 0 for ``none``;
+        * ``coupled_stable``: roots of ``Dcc Dx Dy + Ncc (C_x^2 Nx Dy + C_y^2 Ny Dx)``
+          (``H_x = Nx/Dx``, ``C_c = Ncc/Dcc``). Exact for ``pid`` — except that the mode at
+          ``z = 1`` (``s = 0``) where the compensator's integrator cancels against the zero
+          of ``M`` (both axes integrating) is removed: it is a neutral mode of the integrator
+          states, invisible from the references to the errors. For ``neural`` it is the loop
+          linearised at the origin (:func:`neural_linearisation`), a local statement only;
+          for ``none`` it equals ``nominal_stable``.
+
+        For an *array* of angles the bounds are the sound ones for a time-varying angle:
+        ``C_x^2 -> max sin^2``, ``C_y^2 -> max cos^2``, ``|C_x C_y| -> max|sin| max|cos|``, and
+        ``loop_gain = gamma_eps (max sin^2 ||H_x|| + max cos^2 ||H_y||)`` (the operator
+        ``d -> eps`` has gain at most that whatever the angle does). ``coupled_stable`` is
+        then checked at frozen angles (up to 17 values of ``sin^2`` across the range), which
+        is not a proof for a varying angle. An array of equal angles is treated as one angle.
+
+        Nominally unstable candidates get infinite norms and fail both certificates.
+        The certificate assumes no actuator saturation (``output_limit`` is ignored).
+    """
+    check_domain(domain)
+    p = system.check_params(params)
+    nb = p.shape[0]
+    comp = system.compensator
+    h = system.sample_time
+    sx2, sy2, cross, constant = angle_weights(theta)
+    lx, ly = axis_loops(system, p, domain)
+    sumx, sumy = loop_summary(lx, min_decay), loop_summary(ly, min_decay)
+    stx, sty = sumx[0].stable, sumy[0].stable
+    nominal = stx & sty
+    var = lx.variable
+
+    # What depends on the compensator kind comes from compensator_terms.
+    pc = p[:, 6:]
+    gamma_c = static_gain_bound(comp, pc)
+    ncc, dcc = linear_compensator(system, pc, domain)
+    gamma_eps = error_gain_bound(comp, pc, ncc, dcc, var, domain, h, min_decay)
+
+    if paper_only and screens_with_lower_bounds(comp):
+        # Screening: a coarse sweep gives lower bounds of the norms, hence of g1-g3 (each
+        # increases with ||H_x||, ||H_y||); refine only the candidates they cannot reject.
+        # A rejected candidate reports these lower bounds (all >= 1 where it matters).
+        hx, fx = hinf_in_variable(
+            lx.h_num, lx.char, var, h, min_decay, den_summary=sumx, n_grid=24, refine=False
+        )
+        hy, fy = hinf_in_variable(
+            ly.h_num, ly.char, var, h, min_decay, den_summary=sumy, n_grid=24, refine=False
+        )
+        lb1, lb2, lb3 = paper_conditions(gamma_eps, sx2, sy2, cross, hx, hy)
+        live = nominal & (lb1 < 1) & (lb2 < 1) & (lb3 < 1)
+        if np.any(live):
+            hx[live], fx[live] = hinf_in_variable(lx.h_num[live], lx.char[live], var, h, min_decay)
+            hy[live], fy[live] = hinf_in_variable(ly.h_num[live], ly.char[live], var, h, min_decay)
+    else:
+        hx, fx = hinf_in_variable(lx.h_num, lx.char, var, h, min_decay, den_summary=sumx)
+        hy, fy = hinf_in_variable(ly.h_num, ly.char, var, h, min_decay, den_summary=sumy)
+
+    g1, g2, g3 = paper_conditions(gamma_eps, sx2, sy2, cross, hx, hy)
+
+    if is_uncoupled(comp):
+        loop_gain = np.zeros(nb)
+    elif paper_only:
+        loop_gain = np.full(nb, np.nan)
+    elif not constant:
+        loop_gain = safe_mul(gamma_eps, sx2, hx) + safe_mul(gamma_eps, sy2, hy)
+    else:
+        loop_gain = constant_angle_loop_gain(
+            comp,
+            lx,
+            ly,
+            nominal,
+            sumx[1],
+            sumy[1],
+            ncc,
+            dcc,
+            gamma_c,
+            gamma_eps,
+            hx,
+            hy,
+            sx2,
+            sy2,
+            domain,
+            min_decay,
+        )
+
+    coupled = nominal.copy()
+    if not is_uncoupled(comp) and not paper_only:
+        # The coupled loop can be stable even when an axis alone is not.
+        coupled[:] = True
+        angles = [sx2] if constant else frozen_angles(theta, sx2)
+        for s2 in angles:
+            s2 = float(s2)
+            c2 = sy2 if constant else 1.0 - s2
+            cnum, cden = coupled_polynomials(lx, ly, ncc, dcc, s2, c2, domain)
+            char = polyadd(cnum, cden)
+            well = degree(char) == degree(cden)
+            coupled &= summarise_roots(char, var, h, min_decay, well)[0].stable
+
+    inf = np.inf
+    bad = ~nominal
+    hx = np.where(stx, hx, inf)
+    hy = np.where(sty, hy, inf)
+    g1, g2, g3 = (np.where(bad, inf, g) for g in (g1, g2, g3))
+    loop_gain = np.where(bad, inf, loop_gain)
+    return Certificate(
+        domain=domain,
+        nominal_stable_x=stx,
+        nominal_stable_y=sty,
+        nominal_stable=nominal,
+        spectral_x=sumx[0].spectral,
+        spectral_y=sumy[0].spectral,
+        hinf_x=hx,
+        hinf_y=hy,
+        peak_freq_x=np.where(stx, fx, np.nan),
+        peak_freq_y=np.where(sty, fy, np.nan),
+        gamma_c=np.asarray(gamma_c, dtype=float),
+        gamma_eps=np.asarray(gamma_eps, dtype=float),
+        g1=g1,
+        g2=g2,
+        g3=g3,
+        loop_gain=loop_gain,
+        paper_certified=nominal & (g1 < 1) & (g2 < 1) & (g3 < 1),
+        loop_certified=nominal & (loop_gain < 1),
+        coupled_stable=coupled,
+    )
