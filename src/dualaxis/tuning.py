@@ -4,7 +4,7 @@ ask/tell optimisers, one angle (:func:`tune`) or a gain schedule over angles
 
 Problem, algorithm and termination are kept apart (as in pymoo): a
 :class:`TuningProblem` knows the loop, the scenario, the fitness and the search space;
-:mod:`dualaxis.evolution` supplies the optimiser; ``generations`` and the optimiser's own
+:mod:`dualaxis.optim` supplies the optimiser; ``generations`` and the optimiser's own
 stop test (the paper's ``|O_max - O_min| < xi``) terminate.
 """
 
@@ -27,15 +27,16 @@ from .compensators import Compensator, NeuralCompensator, PIDCompensator, make_c
 from .controllers import PIDStructure
 from .design import Design, atomic_write_text
 from .errors import DesignError
-from .evolution import (
+from .fitness import Fitness, FitnessResult, evaluate_fitness
+from .optim import (
     Bounds,
     GenerationRecord,
+    IPOPRestarts,
     OptimizationResult,
     make_optimizer,
+    optimize,
     reflect_unit,
-    run,
 )
-from .fitness import Fitness, FitnessResult, evaluate_fitness
 from .plants import platform_preset
 from .scenarios import StepScenario
 from .stability import certify, nominal_stable
@@ -439,9 +440,9 @@ def tune(
     popsize
         CMA-ES initial population size (pycma's default if ``None``).
     settings
-        Further optimiser settings (see :mod:`dualaxis.evolution`).
+        Further optimiser settings (see :mod:`dualaxis.optim`).
     callback
-        Called with each :class:`~dualaxis.evolution.GenerationRecord`; ``True`` stops.
+        Called with each :class:`~dualaxis.optim.GenerationRecord`; ``True`` stops.
     platform
         Preset name recorded in the tuned design (``None`` for custom plants).
     warm_start
@@ -486,7 +487,7 @@ def tune(
     )
     t0 = time.perf_counter()
     with np.errstate(all="ignore"):
-        res = run(opt, problem, max_generations=generations, callback=callback)
+        res = optimize(opt, problem, max_generations=generations, callback=callback)
     run_time = time.perf_counter() - t0
     if res.x is None:
         raise DesignError("the optimiser found no candidate with a finite fitness")
@@ -506,7 +507,7 @@ def tune(
             "generations": generations,
             "evaluations": evaluations,
             **recorded,
-            "restarts_done": getattr(opt, "restarts_done", None),
+            "restarts_done": opt.restarts_done if isinstance(opt, IPOPRestarts) else None,
             "initial_population": init,
             "warm_start": None
             if warm_start is None

@@ -29,10 +29,10 @@ import numpy as np
 from .. import polisher
 from ..compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from ..controllers import FORMS, PIDStructure
-from ..evolution import Bounds
 from ..fitness import evaluate_fitness
 from ..kernel import run, run_metrics
 from ..metrics import contour_stats
+from ..optim import Bounds
 from ..plants import platform_preset
 from ..scenarios import StepScenario
 from ..stability import certify
@@ -235,9 +235,8 @@ def tune_on_path(
     Candidates must be nominally stable and pass the direct loop-gain certificate at the
     path's extreme and median tangent angles (frozen). Same budget as :func:`tune_compensator`; the paper's stop test is
     off (``xi = 0``), so every generation runs. Returns the
-    :class:`~dualaxis.evolution.OptimizationResult` (``x``: the full parameter vector)."""
-    from ..evolution import make_optimizer
-    from ..evolution import run as run_optimizer
+    :class:`~dualaxis.optim.OptimizationResult` (``x``: the full parameter vector)."""
+    from ..optim import make_optimizer, optimize
     from ..stability import nominal_stable
 
     ref = polisher.polishing_scenario(rate_deg_s=settings.polish_rate_deg_s).sample(
@@ -299,7 +298,7 @@ def tune_on_path(
     )
     progress(task, 0, total)
     with np.errstate(all="ignore"):
-        return run_optimizer(
+        return optimize(
             opt,
             path_objective(system, ref),
             max_generations=total,

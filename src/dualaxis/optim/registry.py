@@ -1,0 +1,60 @@
+"""Optimisers by name, for design files, the CLI and :func:`dualaxis.tuning.tune`."""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+from ..errors import DesignError
+from .base import Optimizer
+from .cmaes import CMAES
+from .ep import EvolutionaryProgramming
+from .restarts import IPOPRestarts
+from .space import Bounds
+
+__all__ = ["OPTIMIZERS", "make_optimizer"]
+
+#: Registry of optimiser names for :func:`make_optimizer` and the CLI.
+OPTIMIZERS: dict[str, type[Optimizer]] = {
+    "ep": EvolutionaryProgramming,
+    "cmaes": CMAES,
+}
+
+
+def _keyword_settings(fn: Any) -> list[str]:
+    return [
+        n
+        for n, prm in inspect.signature(fn).parameters.items()
+        if prm.kind is inspect.Parameter.KEYWORD_ONLY
+    ]
+
+
+#: Settings that wrap the optimiser in :class:`IPOPRestarts` (any optimiser).
+RESTART_SETTINGS = tuple(_keyword_settings(IPOPRestarts.__init__))
+
+
+def make_optimizer(name: str, bounds: Bounds, **settings: Any) -> Optimizer | IPOPRestarts:
+    """Build a registered optimiser by name (``"ep"`` or ``"cmaes"``).
+
+    Any of :data:`RESTART_SETTINGS` (``restarts``, ``incpopsize``, ``restart_mean``)
+    wraps it in :class:`IPOPRestarts` (``restarts`` defaulting to 0); the other settings
+    go to the optimiser's constructor. Unknown names and unknown settings raise
+    :class:`DesignError` naming them (so a design file's typo is reported, not silently
+    ignored).
+    """
+    key = str(name).strip().lower()
+    if key not in OPTIMIZERS:
+        raise DesignError(f"optimizer must be one of {sorted(OPTIMIZERS)}, got {name!r}")
+    cls = OPTIMIZERS[key]
+    allowed = _keyword_settings(cls.__init__) + list(RESTART_SETTINGS)
+    unknown = sorted(set(settings) - set(allowed))
+    if unknown:
+        raise DesignError(
+            f"optimizer {key!r} has no setting {unknown[0]!r}; settings are {', '.join(allowed)}"
+        )
+    restart = {k: settings.pop(k) for k in RESTART_SETTINGS if k in settings}
+    opt = cls(bounds, **settings)
+    if not restart:
+        return opt
+    restart.setdefault("restarts", 0)
+    return IPOPRestarts(opt, **restart)
