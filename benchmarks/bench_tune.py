@@ -52,12 +52,16 @@ def timed_calls(targets):
 
 
 def paper_tune(generations: int, n_parents: int, duration: float, seed: int = 0):
-    from dualaxis import fitness, kernel, tuning
+    from dualaxis import fitness, kernel
     from dualaxis.tuning import TuningProblem, tune
+    from dualaxis.tuning import problem as tuning_problem
 
     problem = TuningProblem.paper(15.0, "neural", duration=duration)
-    targets = [(kernel, "simulate_metrics"), (fitness, "certify"), (tuning, "certify")]
-    targets += [(m, "nominal_stable") for m in (fitness, tuning) if hasattr(m, "nominal_stable")]
+    # Patched where they are looked up: TuningProblem.feasible calls them in tuning.problem.
+    targets = [(kernel, "simulate_metrics"), (fitness, "certify"), (tuning_problem, "certify")]
+    targets += [
+        (m, "nominal_stable") for m in (fitness, tuning_problem) if hasattr(m, "nominal_stable")
+    ]
     with timed_calls(targets) as spent:
         t0 = time.perf_counter()
         res = tune(

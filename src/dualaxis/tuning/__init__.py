@@ -1,0 +1,45 @@
+"""Tuning: the paper's problem (gains + compensator weights, Eqs. 21-23) on top of the
+ask/tell optimisers of :mod:`dualaxis.optim`, one angle (:func:`tune`) or a gain schedule
+over angles (:func:`tune_schedule`).
+
+One concern per module:
+
+``bounds``    default search boxes (:func:`default_bounds`, ``PID_BOUNDS``, ...)
+``problem``   :class:`TuningProblem` (loop, scenario, fitness, box), :func:`initial_population`
+``result``    :class:`TuneResult` and its JSON form, :func:`package_versions`
+``tune``      :func:`tune` and the CMA-ES defaults
+``schedule``  :func:`tune_schedule`, :class:`GainSchedule`, :func:`parse_angles`
+"""
+
+from __future__ import annotations
+
+from .bounds import CCC_BOUNDS, NEURAL_BOUNDS, PID_BOUNDS, default_bounds
+from .problem import TuningProblem, initial_population
+from .result import TuneResult, package_versions
+from .schedule import GainSchedule, parse_angles, tune_schedule
+from .tune import (
+    CMAES_COMPENSATOR_STD,
+    CMAES_EVALUATIONS,
+    CMAES_RESTARTS,
+    CMAES_WARM_SIGMA,
+    tune,
+)
+
+__all__ = [
+    "CCC_BOUNDS",
+    "CMAES_COMPENSATOR_STD",
+    "CMAES_EVALUATIONS",
+    "CMAES_RESTARTS",
+    "CMAES_WARM_SIGMA",
+    "NEURAL_BOUNDS",
+    "PID_BOUNDS",
+    "GainSchedule",
+    "TuneResult",
+    "TuningProblem",
+    "default_bounds",
+    "initial_population",
+    "package_versions",
+    "parse_angles",
+    "tune",
+    "tune_schedule",
+]

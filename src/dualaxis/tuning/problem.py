@@ -1,0 +1,209 @@
+"""What is tuned: :class:`TuningProblem` (loop, scenario, fitness, search box) and the
+paper's starting population for it, :func:`initial_population`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..compensators import Compensator, make_compensator
+from ..controllers import PIDStructure
+from ..design import Design
+from ..errors import DesignError
+from ..fitness import Fitness, FitnessResult, evaluate_fitness
+from ..optim import Bounds, reflect_unit
+from ..plants import platform_preset
+from ..scenarios import StepScenario
+from ..stability import certify, nominal_stable
+from ..system import DualAxisSystem
+from .bounds import default_bounds
+
+__all__ = ["TuningProblem", "initial_population"]
+
+
+@dataclass(frozen=True)
+class TuningProblem:
+    """What to tune: a loop structure, the step it is scored on, the fitness and the box.
+
+    Calling the problem on an ``(n, P)`` population returns its fitness ``O_bar`` (higher
+    is better); :meth:`feasible` is the paper's offspring filter (nominal stability).
+
+    Attributes
+    ----------
+    system
+        The loop: plants, sample time (s), PID structures and compensator; its parameter
+        vector (``P`` values: six PID gains, then the compensator's) is what is tuned.
+    scenario
+        The step each candidate is scored on (angle in degrees, amplitude in m,
+        duration in s).
+    bounds
+        The search box of the parameter vector (``P`` dimensions).
+    fitness
+        The fitness definition (weights, specification, certificate handling).
+    engine
+        Simulation engine of :func:`~dualaxis.fitness.evaluate_fitness` (``"auto"``,
+        ``"kernel"``, ``"numpy"``).
+    """
+
+    system: DualAxisSystem
+    scenario: StepScenario
+    bounds: Bounds
+    fitness: Fitness = field(default_factory=Fitness)
+    engine: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.bounds.dim != self.system.n_params:
+            raise DesignError(
+                f"bounds have {self.bounds.dim} dimensions but the system has "
+                f"{self.system.n_params} parameters"
+            )
+        if not isinstance(self.scenario, StepScenario):
+            raise DesignError("tuning scores candidates on a step scenario")
+
+    @classmethod
+    def paper(
+        cls,
+        angle_deg: float = 15.0,
+        compensator: str | Compensator = "neural",
+        *,
+        platform: str = "paper-xy",
+        sample_time: float = 1e-3,
+        amplitude: float = 1.0,
+        duration: float = 3.0,
+        form: str = "parallel",
+        fitness: Fitness | None = None,
+        bounds: Bounds | None = None,
+    ) -> TuningProblem:
+        """The paper's problem: ``platform`` at 1 kHz, a ``duration`` s step of
+        ``amplitude`` m along ``angle_deg``, default fitness and search box."""
+        comp = make_compensator(compensator) if isinstance(compensator, str) else compensator
+        px, py = platform_preset(platform)
+        s = PIDStructure(form=form)
+        system = DualAxisSystem(px, py, sample_time, s, s, comp)
+        return cls(
+            system=system,
+            scenario=StepScenario(angle_deg, amplitude, duration),
+            bounds=bounds if bounds is not None else default_bounds(system),
+            fitness=fitness if fitness is not None else Fitness(),
+        )
+
+    def feasible(self, x: np.ndarray) -> np.ndarray:
+        """``(n,)`` bool: both nominal PID loops are stable (the paper's step ii) and, with
+        ``fitness.constraint = "reject"``, the compensator's certificate passes."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        ok = np.all(np.isfinite(x), axis=1)
+        out = np.zeros(x.shape[0], dtype=bool)
+        if np.any(ok):
+            out[ok] = np.all(nominal_stable(self.system, x[ok]), axis=1)
+        check = (
+            self.fitness.constraint == "reject" and self.system.compensator.n_params and np.any(out)
+        )
+        if check:
+            with np.errstate(all="ignore"):
+                cert = certify(
+                    self.system,
+                    x[out],
+                    self.scenario.theta,
+                    paper_only=self.fitness.certificate == "paper",
+                )
+            out[out] = self.fitness.certified(cert)
+        return out
+
+    def evaluate(self, x: np.ndarray) -> FitnessResult:
+        """Full fitness evaluation (metrics, certificate, verdicts) of a population."""
+        return evaluate_fitness(self.system, x, self.scenario, self.fitness, engine=self.engine)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Fitness ``O_bar`` of a population (the optimiser's hot path)."""
+        # The penalty is 1 without a compensator, or when feasible() already rejected
+        # every candidate that fails the certificate: skip recomputing it.
+        needs_g = self.system.compensator.n_params and self.fitness.constraint == "penalty"
+        return evaluate_fitness(
+            self.system,
+            x,
+            self.scenario,
+            self.fitness,
+            engine=self.engine,
+            certificate=bool(needs_g),
+        ).fitness
+
+    def design(self, params: np.ndarray, platform: str | None = None) -> Design:
+        """The design file of ``params`` on this problem (``platform``: preset name)."""
+        return Design(self.system, np.asarray(params, float), self.scenario, platform)
+
+
+def initial_population(
+    problem: TuningProblem,
+    n: int,
+    seed: int,
+    compensator_fraction: float = 0.01,
+    warm_start: np.ndarray | None = None,
+    warm_spread: float = 0.05,
+) -> np.ndarray:
+    """``n`` feasible starting points for the EP, ``(n, P)`` in external units.
+
+    Compensator parameters start within ``compensator_fraction`` of the box around "no
+    compensation"; PID gains are uniform over their box, or, with ``warm_start`` (six PID
+    gains, e.g. a tuned design without compensator), normal around it with standard
+    deviation ``warm_spread`` of each (log) range, the warm start itself being the first
+    point.
+
+    Why near ``C_c = 0``: drawn uniformly over its whole box, the network destabilises
+    almost every loop and the first generation scores ``O_bar = 0`` throughout (measured:
+    100 of 100 at 15 deg), which also satisfies the paper's stop test at once. Starting
+    near ``C_c = 0`` makes the first generation the uncoupled problem, and the search
+    grows the compensator from there.
+
+    Parameters
+    ----------
+    problem
+        The problem (its box and feasibility filter).
+    n
+        Number of points.
+    seed
+        Seed of the draws (its own stream, apart from the optimiser's).
+    compensator_fraction
+        Width of the compensator parameters' start around "no compensation", as a
+        fraction of their box.
+    warm_start
+        Six PID gains to cluster around, or ``None``.
+    warm_spread
+        Standard deviation around the warm start, as a fraction of each (log) range.
+    """
+    b = problem.bounds
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x1A17]))
+    pid_dims = 6
+    zero = np.clip(np.zeros(b.dim), b.lower, b.upper)
+    u0 = np.clip(b.to_internal(zero[None, :])[0], 0.0, 1.0)
+    first = np.empty((0, b.dim))
+    if warm_start is not None:
+        ws = np.asarray(warm_start, float).reshape(-1)[:pid_dims]
+        if ws.size != pid_dims or not np.all(np.isfinite(ws)) or np.any(ws <= 0):
+            raise DesignError("warm_start must hold six positive, finite PID gains")
+        x0 = zero.copy()
+        x0[:pid_dims] = np.clip(ws, b.lower[:pid_dims], b.upper[:pid_dims])
+        u_ws = np.clip(b.to_internal(x0[None, :])[0], 0.0, 1.0)
+        first = x0[None, :][problem.feasible(x0[None, :])]
+    out = first
+    fraction = compensator_fraction
+    for _ in range(100):
+        u = rng.uniform(size=(4 * n, b.dim))
+        if warm_start is not None:
+            u[:, :pid_dims] = reflect_unit(
+                u_ws[:pid_dims] + warm_spread * rng.standard_normal((4 * n, pid_dims))
+            )
+        spread = fraction * (u[:, pid_dims:] - 0.5)
+        u[:, pid_dims:] = np.clip(u0[pid_dims:] + spread, 0.0, 1.0)
+        x = np.clip(b.to_external(u), b.lower, b.upper)
+        ok = problem.feasible(x)
+        out = np.vstack([out, x[ok]])
+        if out.shape[0] >= n:
+            return out[:n]
+        if np.mean(ok) < 0.25:
+            # Poor PID gains leave the certificate little room: shrink the network.
+            fraction *= 0.5
+    raise DesignError(
+        "could not draw an initial population: almost no point of the search box "
+        "stabilises the nominal loops (and passes the certificate); narrow the PID bounds"
+    )

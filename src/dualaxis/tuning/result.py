@@ -1,0 +1,140 @@
+"""The outcome of a tuning run, :class:`TuneResult`, and its JSON form."""
+
+from __future__ import annotations
+
+import math
+import platform as _platform
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, cast
+
+import numpy as np
+
+from ..design import Design
+from ..fitness import FitnessResult
+from ..optim import OptimizationResult
+from .problem import TuningProblem
+
+if TYPE_CHECKING:
+    from ..stability import Certificate
+
+__all__ = ["TuneResult", "package_versions"]
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python and of the packages a result depends on (recorded with it)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": _platform.python_version()}
+    for pkg in ("dualaxis", "numpy", "scipy", "numba", "cma", "matplotlib"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def finite_or_none(v: Any) -> float | None:
+    """``float(v)``, or ``None`` if it is not finite: strict JSON has no inf/NaN."""
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """Outcome of :func:`~dualaxis.tuning.tune`: the best candidate, its full evaluation
+    and the run's record.
+
+    Attributes
+    ----------
+    problem
+        What was tuned.
+    params
+        The best parameter vector, ``(P,)`` in the system's units (PID gains, then the
+        compensator's parameters).
+    evaluation
+        Its full fitness evaluation (metrics, certificate, verdicts).
+    optimization
+        The optimiser's result (counters, stop reason, history).
+    seed
+        Seed of the run.
+    settings
+        The optimiser settings used, as recorded in the JSON.
+    run_time
+        Wall time of the optimisation, s.
+    platform
+        Preset name recorded in the tuned design (``None`` for custom plants).
+    """
+
+    problem: TuningProblem
+    params: np.ndarray
+    evaluation: FitnessResult
+    optimization: OptimizationResult
+    seed: int
+    settings: dict
+    run_time: float
+    platform: str | None = None
+
+    @property
+    def design(self) -> Design:
+        """The tuned design (system, parameters, scenario)."""
+        return self.problem.design(self.params, self.platform)
+
+    @property
+    def fitness(self) -> float:
+        """Fitness ``O_bar`` of the best candidate (higher is better)."""
+        return float(self.evaluation.fitness[0])
+
+    def spec_met(self) -> bool:
+        """Whether both axes meet the step specification."""
+        v = self.evaluation.verdicts
+        return bool(v["x"]["met"][0] and v["y"]["met"][0])
+
+    def certified(self) -> bool:
+        """Whether the certificate the fitness uses passes (g1-g3 < 1, or the loop gain)."""
+        return bool(self.problem.fitness.certified(self.evaluation.certificate)[0])
+
+    def to_dict(self) -> dict:
+        """The result as strict-JSON-ready data (``results.json``)."""
+        ev = self.evaluation
+        hist = self.optimization.history
+        return {
+            "optimizer": self.optimization.optimizer,
+            "seed": self.seed,
+            "settings": self.settings,
+            "angle_deg": self.problem.scenario.angle_deg,
+            "compensator": self.problem.system.compensator.kind,
+            "params": dict(
+                zip(self.problem.system.param_names, map(float, self.params), strict=True)
+            ),
+            "fitness": {
+                "O_bar": finite_or_none(ev.fitness[0]),
+                "O": finite_or_none(ev.objective[0]),
+                "S": finite_or_none(ev.penalty[0]),
+                "indices": {k: finite_or_none(v[0]) for k, v in ev.indices.items()},
+            },
+            **ev.metrics.to_dict(0),
+            "spec": {
+                "limits": {
+                    "rise_time": self.problem.fitness.spec.rise_time,
+                    "settling_time": self.problem.fitness.spec.settling_time,
+                    "overshoot": self.problem.fitness.spec.overshoot,
+                    "steady_state_error": self.problem.fitness.spec.steady_state_error,
+                },
+                "x": {k: bool(v[0]) for k, v in ev.verdicts["x"].items()},
+                "y": {k: bool(v[0]) for k, v in ev.verdicts["y"].items()},
+                "met": self.spec_met(),
+            },
+            # FitnessResult types its certificate loosely; tune() always computes one.
+            "stability": cast("Certificate", ev.certificate).to_dict(0),
+            "certified": self.certified(),
+            "history": {
+                k: [finite_or_none(v) for v in getattr(hist, k)]
+                for k in ("generation", "evaluations", "best", "mean", "median", "worst", "sigma")
+            },
+            "generations": self.optimization.generation,
+            "evaluations": self.optimization.evaluations,
+            "discarded": self.optimization.discarded,
+            "stop_reason": self.optimization.stop_reason,
+            "run_time": self.run_time,
+            "versions": package_versions(),
+        }

@@ -1,0 +1,277 @@
+"""Gain schedules: tune every contour angle (:func:`tune_schedule`, in worker processes)
+and interpolate the tuned gains by tangent angle (:class:`GainSchedule`)."""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from ..design import atomic_write_text
+from ..errors import DesignError
+from ..fitness import Fitness
+from .problem import TuningProblem
+from .result import finite_or_none, package_versions
+from .tune import optimizer_settings, tune
+
+__all__ = ["GainSchedule", "parse_angles", "tune_schedule"]
+
+
+@dataclass(frozen=True)
+class GainSchedule:
+    """PID gains tabulated by contour angle, interpolated for any tangent angle.
+
+    Attributes
+    ----------
+    angles_deg : (n,) increasing angles, degrees
+    gains : (n, 6) ``[kp_x, ki_x, kd_x, kp_y, ki_y, kd_y]`` at each angle
+    fitness : (n,) tuned fitness at each angle
+    spec_met : (n, 2) whether each axis met the specification at each angle
+    compensator : (n, P_c) compensator parameters per angle (empty for ``none``)
+    meta : how the schedule was tuned (optimiser, seeds, budgets, versions)
+
+    Interpolation is linear in angle on the *logarithm* of each gain (the gains are
+    searched on a log scale and span decades; linear interpolation of the logarithm keeps
+    them positive). Angles outside the table take the nearest end's gains.
+    """
+
+    angles_deg: np.ndarray
+    gains: np.ndarray
+    fitness: np.ndarray
+    spec_met: np.ndarray
+    compensator: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.angles_deg, float)
+        g = np.asarray(self.gains, float)
+        if a.ndim != 1 or a.size < 1 or g.shape != (a.size, 6):
+            raise DesignError("a gain schedule needs n angles and an (n, 6) gain table")
+        if np.any(np.diff(a) <= 0):
+            raise DesignError("gain schedule angles must increase strictly")
+        if not np.all(np.isfinite(g)) or np.any(g <= 0):
+            raise DesignError("gain schedule gains must be positive and finite")
+
+    def gains_at(self, theta: Any) -> np.ndarray:
+        """Gains at tangent angle(s) ``theta`` (rad): shape ``theta.shape + (6,)``."""
+        deg = np.degrees(np.asarray(theta, float))
+        a = np.asarray(self.angles_deg, float)
+        logg = np.log(np.asarray(self.gains, float))
+        out = np.stack([np.interp(deg, a, logg[:, j]) for j in range(6)], axis=-1)
+        return np.exp(out)
+
+    def to_dict(self) -> dict:
+        """The schedule as strict-JSON-ready data (``schedule.json``)."""
+        return {
+            "angles_deg": np.asarray(self.angles_deg).tolist(),
+            "gain_names": ["kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y"],
+            "gains": np.asarray(self.gains).tolist(),
+            "fitness": [finite_or_none(v) for v in self.fitness],
+            "spec_met": np.asarray(self.spec_met, bool).tolist(),
+            "compensator": np.asarray(self.compensator).tolist(),
+            "interpolation": "linear in angle of log(gain); clamped outside the table",
+            "meta": self.meta,
+        }
+
+    def to_json(self, path: str | FilePath) -> None:
+        """Write :meth:`to_dict` as JSON to ``path`` (atomically)."""
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=2))
+
+    @staticmethod
+    def from_json(path: str | FilePath) -> GainSchedule:
+        """Read a schedule written by :meth:`to_json`."""
+        try:
+            d = json.loads(FilePath(path).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise DesignError(f"cannot read gain schedule {path}: {exc}") from None
+        try:
+            comp = np.asarray(d.get("compensator", []), float)
+            return GainSchedule(
+                angles_deg=np.asarray(d["angles_deg"], float),
+                gains=np.asarray(d["gains"], float),
+                fitness=np.asarray([np.nan if v is None else v for v in d["fitness"]], float),
+                spec_met=np.asarray(d["spec_met"], bool),
+                compensator=comp if comp.size else np.zeros((0, 0)),
+                meta=d.get("meta", {}),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DesignError(f"gain schedule {path} is malformed: {exc}") from None
+
+    def to_csv(self, path: str | FilePath) -> None:
+        """Write the table (``table1.csv``: angle, six gains, fitness, spec per axis)."""
+        lines = ["angle_deg,kp_x,ki_x,kd_x,kp_y,ki_y,kd_y,fitness,spec_met_x,spec_met_y"]
+        for a, g, f, m in zip(
+            self.angles_deg, self.gains, self.fitness, self.spec_met, strict=True
+        ):
+            lines.append(
+                ",".join(
+                    [
+                        f"{a:g}",
+                        *(f"{v:.6e}" for v in g),
+                        f"{f:.6g}",
+                        str(bool(m[0])),
+                        str(bool(m[1])),
+                    ]
+                )
+            )
+        atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def _tune_one(job: dict[str, Any]) -> dict[str, Any]:
+    """Worker: tune one angle and return a light, picklable summary."""
+    problem = TuningProblem.paper(
+        job["angle_deg"],
+        job["compensator"],
+        platform=job["platform"],
+        sample_time=job["sample_time"],
+        duration=job["duration"],
+        form=job["form"],
+        fitness=job["fitness"],
+    )
+    r = tune(
+        problem,
+        optimizer=job["optimizer"],
+        seed=job["seed"],
+        generations=job["generations"],
+        evaluations=job["evaluations"],
+        n_parents=job["n_parents"],
+        n_offspring=job["n_offspring"],
+        popsize=job["popsize"],
+        platform=job["platform"],
+    )
+    return {"angle_deg": job["angle_deg"], "result": r.to_dict(), "params": r.params}
+
+
+def parse_angles(spec: str) -> np.ndarray:
+    """``"-90:90:15"`` (start:stop:step, inclusive) or ``"0,15,30"`` -> angles in degrees."""
+    try:
+        if ":" in spec:
+            a, b, c = (float(v) for v in spec.split(":"))
+            if c <= 0 or b < a:
+                raise ValueError
+            n = math.floor((b - a) / c + 1e-9) + 1
+            out = a + c * np.arange(n)
+        else:
+            out = np.array([float(v) for v in spec.split(",")])
+    except ValueError:
+        raise DesignError(
+            f"angles {spec!r} must be start:stop:step (e.g. -90:90:15) or a comma list"
+        ) from None
+    if out.size == 0 or not np.all(np.isfinite(out)) or np.any(np.abs(out) > 180):
+        raise DesignError(f"angles {spec!r} must be finite degrees within ±180")
+    if np.any(np.diff(np.sort(out)) == 0):
+        raise DesignError(f"angles {spec!r} repeat an angle")
+    return np.sort(out)
+
+
+def tune_schedule(
+    angles_deg: Sequence[float],
+    *,
+    compensator: str = "none",
+    optimizer: str = "cmaes",
+    seed: int = 0,
+    generations: int | None = None,
+    evaluations: int | None = None,
+    n_parents: int | None = None,
+    n_offspring: int | None = None,
+    popsize: int | None = None,
+    platform: str = "paper-xy",
+    sample_time: float = 1e-3,
+    duration: float = 3.0,
+    form: str = "parallel",
+    fitness: Fitness | None = None,
+    workers: int = 1,
+    progress: Callable[[float, dict], None] | None = None,
+) -> tuple[GainSchedule, list[dict]]:
+    """Tune every angle (in ``workers`` processes) and return the schedule and the
+    per-angle results (``TuneResult.to_dict()`` of each, in angle order).
+
+    Each angle gets its own seed from ``numpy.random.SeedSequence(seed).spawn``, so the
+    schedule is repeatable whatever the number of workers.
+    """
+    angles = np.sort(np.asarray(angles_deg, float))
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise DesignError(f"seed must be a non-negative integer, got {seed!r}")
+    for name, v in (("generations", generations), ("evaluations", evaluations)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise DesignError(f"{name} must be a positive integer, got {v!r}")
+    for name, v in (("n_parents", n_parents), ("n_offspring", n_offspring), ("popsize", popsize)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise DesignError(f"{name} must be a positive integer, got {v!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise DesignError(f"workers must be a positive integer, got {workers!r}")
+    seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(angles.size)]
+    base = {
+        "compensator": compensator,
+        "optimizer": optimizer,
+        "generations": generations,
+        "evaluations": evaluations,
+        "n_parents": n_parents,
+        "n_offspring": n_offspring,
+        "popsize": popsize,
+        "platform": platform,
+        "sample_time": sample_time,
+        "duration": duration,
+        "form": form,
+        "fitness": fitness or Fitness(),
+    }
+    jobs = [{**base, "angle_deg": float(a), "seed": s} for a, s in zip(angles, seeds, strict=True)]
+    # Validate the settings once in this process, so a bad option fails before forking.
+    optimizer_settings(optimizer, n_parents, n_offspring, popsize, None)
+    done: dict[float, dict] = {}
+    if workers == 1:
+        for job in jobs:
+            out = _tune_one(job)
+            done[out["angle_deg"]] = out
+            if progress:
+                progress(out["angle_deg"], out["result"])
+    else:
+        # Each worker runs the compiled kernel on one thread so workers don't oversubscribe.
+        env_threads = os.environ.get("NUMBA_NUM_THREADS")
+        os.environ["NUMBA_NUM_THREADS"] = "1"
+        try:
+            # "spawn", not fork: the kernel's OpenMP threads make fork() unsafe.
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+                futures = [pool.submit(_tune_one, j) for j in jobs]
+                for fut in as_completed(futures):
+                    out = fut.result()
+                    done[out["angle_deg"]] = out
+                    if progress:
+                        progress(out["angle_deg"], out["result"])
+        finally:
+            if env_threads is None:
+                os.environ.pop("NUMBA_NUM_THREADS", None)
+            else:
+                os.environ["NUMBA_NUM_THREADS"] = env_threads
+    results = [done[float(a)]["result"] for a in angles]
+    params = np.array([done[float(a)]["params"] for a in angles])
+    sched = GainSchedule(
+        angles_deg=angles,
+        gains=params[:, :6],
+        fitness=np.array([r["fitness"]["O_bar"] or 0.0 for r in results]),
+        spec_met=np.array([[r["spec"]["x"]["met"], r["spec"]["y"]["met"]] for r in results]),
+        compensator=params[:, 6:],
+        meta={
+            "compensator": compensator,
+            "optimizer": optimizer,
+            "seed": seed,
+            "angle_seeds": seeds,
+            "generations": generations,
+            "evaluations": evaluations,
+            "platform": platform,
+            "sample_time": sample_time,
+            "duration": duration,
+            "form": form,
+            "versions": package_versions(),
+        },
+    )
+    return sched, results
