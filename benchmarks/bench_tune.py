@@ -137,8 +137,7 @@ def main() -> None:
                 workers=args.workers,
             )
             wall_s = time.perf_counter() - t0
-            per = [r.get("run_time") for r in results]
-            per = [p for p in per if p is not None]
+            per = [r.run_time for r in results]
             extra = f"; per angle {min(per):.1f}-{max(per):.1f} s inside the workers" if per else ""
             print(f"  wall time {wall_s:.1f} s for {angles.size} angles{extra}")
             print(f"  target <= 60 s: {'met' if wall_s <= 60.0 else 'NOT met'}")

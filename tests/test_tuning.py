@@ -151,9 +151,23 @@ def test_gain_schedule_interpolates_log_linearly(tmp_path):
 def test_schedule_is_the_same_with_one_or_two_workers():
     kw = {"optimizer": "ep", "generations": 2, "n_parents": 6, "n_offspring": 2}
     kw |= {"duration": 1.0, "seed": 3}
-    s1, _ = tune_schedule([0.0, 45.0], workers=1, **kw)
-    s2, _ = tune_schedule([0.0, 45.0], workers=2, **kw)
+    s1, r1 = tune_schedule([0.0, 45.0], workers=1, **kw)
+    s2, r2 = tune_schedule([0.0, 45.0], workers=2, **kw)
     np.testing.assert_array_equal(s1.gains, s2.gains)
+    # The per-angle results: fields agree with their dict (results.json) and the table.
+    assert [r.angle_deg for r in r1] == [0.0, 45.0] == [r.angle_deg for r in r2]
+    for a, b, gains in zip(r1, r2, s1.gains, strict=True):
+        d = a.to_dict()
+        assert d["angle_deg"] == a.angle_deg and d["seed"] == a.seed
+        assert list(d["params"].values()) == a.params.tolist()
+        np.testing.assert_array_equal(a.params[:6], gains)
+        np.testing.assert_array_equal(a.params, b.params)
+        assert d["fitness"]["O_bar"] == a.fitness
+        assert (d["spec"]["x"]["met"], d["spec"]["y"]["met"]) == (a.spec_met_x, a.spec_met_y)
+        assert d["spec"]["met"] == a.spec_met and d["certified"] == a.certified
+        assert d["run_time"] == a.run_time > 0
+    np.testing.assert_array_equal(s1.fitness, [r.fitness for r in r1])
+    np.testing.assert_array_equal(s1.spec_met, [[r.spec_met_x, r.spec_met_y] for r in r1])
 
 
 def test_parse_angles():

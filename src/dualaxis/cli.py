@@ -462,7 +462,7 @@ def schedule(
                 progress.advance(task)
                 progress.update(
                     task,
-                    description=f"θ={angle:g}° Ō={res['fitness']['O_bar']:.6g} spec {'met' if res['spec']['met'] else 'NOT met'}",
+                    description=f"θ={angle:g}° Ō={res.fitness:.6g} spec {'met' if res.spec_met else 'NOT met'}",
                 )
 
             sched, results = tune_schedule(

@@ -10,8 +10,10 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from collections.abc import Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +28,9 @@ from .figures import (
 )
 from .jsonio import dumps
 from .kernel import run as simulate_run
+
+if TYPE_CHECKING:
+    from .tuning import AngleResult
 
 __all__ = [
     "check_output_dir",
@@ -158,11 +163,12 @@ def write_tune_run(out: Path, runs: dict) -> dict:
     return dicts[main]
 
 
-def write_schedule_run(out: Path, schedule, results: list[dict]) -> None:
+def write_schedule_run(out: Path, schedule, results: Sequence[AngleResult]) -> None:
     """Write ``table1.csv``, ``schedule.json``, ``results.json`` (per angle) and
     ``schedule.png`` into ``out``."""
     with staged_directory(out, "schedule.json") as tmp:
         schedule.to_csv(tmp / "table1.csv")
         schedule.to_json(tmp / "schedule.json")
-        (tmp / "results.json").write_text(dumps(results) + "\n", encoding="utf-8")
+        rows = [r.to_dict() for r in results]
+        (tmp / "results.json").write_text(dumps(rows) + "\n", encoding="utf-8")
         save_png(schedule_figure(schedule), tmp / "schedule.png")

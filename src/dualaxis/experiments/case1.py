@@ -212,7 +212,8 @@ def characteristic_polynomials(gains: np.ndarray, platform: str = "paper-xy") ->
 def tune_table1(settings: Settings, progress: Progress = _no_progress, *, angles=None):
     """Our Table 1: the paper's EP with no compensator at each angle.
 
-    Returns ``(schedule, results)`` from :func:`dualaxis.tuning.tune_schedule`.
+    Returns ``(schedule, results)`` from :func:`dualaxis.tuning.tune_schedule`, the
+    results as their dicts (:meth:`dualaxis.tuning.AngleResult.to_dict`).
     """
     from ..tuning import tune_schedule
 
@@ -224,7 +225,7 @@ def tune_table1(settings: Settings, progress: Progress = _no_progress, *, angles
         progress("Case 1: tuning Table 1", done[0], len(angles))
 
     progress("Case 1: tuning Table 1", 0, len(angles))
-    return tune_schedule(
+    sched, results = tune_schedule(
         angles,
         compensator="none",
         optimizer=settings.optimizer,
@@ -240,6 +241,7 @@ def tune_table1(settings: Settings, progress: Progress = _no_progress, *, angles
         workers=settings.workers,
         progress=tick,
     )
+    return sched, [r.to_dict() for r in results]
 
 
 # --------------------------------------------------------------------------- the case

@@ -8,7 +8,8 @@ One concern per module:
 ``problem``   :class:`TuningProblem` (loop, scenario, fitness, box), :func:`initial_population`
 ``result``    :class:`TuneResult` and its JSON form, :func:`package_versions`
 ``tune``      :func:`tune` and the CMA-ES defaults
-``schedule``  :func:`tune_schedule`, :class:`GainSchedule`, :func:`parse_angles`
+``schedule``  :func:`tune_schedule`, :class:`AngleResult`, :class:`GainSchedule`,
+              :func:`parse_angles`
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from __future__ import annotations
 from .bounds import CCC_BOUNDS, NEURAL_BOUNDS, PID_BOUNDS, default_bounds
 from .problem import TuningProblem, initial_population
 from .result import TuneResult, package_versions
-from .schedule import GainSchedule, parse_angles, tune_schedule
+from .schedule import AngleResult, GainSchedule, parse_angles, tune_schedule
 from .tune import (
     CMAES_COMPENSATOR_STD,
     CMAES_EVALUATIONS,
@@ -33,6 +34,7 @@ __all__ = [
     "CMAES_WARM_SIGMA",
     "NEURAL_BOUNDS",
     "PID_BOUNDS",
+    "AngleResult",
     "GainSchedule",
     "TuneResult",
     "TuningProblem",

@@ -22,7 +22,7 @@ from .problem import TuningProblem
 from .result import finite_or_none, package_versions
 from .tune import optimizer_settings, tune
 
-__all__ = ["GainSchedule", "parse_angles", "tune_schedule"]
+__all__ = ["AngleResult", "GainSchedule", "parse_angles", "tune_schedule"]
 
 
 @dataclass(frozen=True)
@@ -125,7 +125,52 @@ class GainSchedule:
         atomic_write_text(path, "\n".join(lines) + "\n")
 
 
-def _tune_one(job: dict[str, Any]) -> dict[str, Any]:
+@dataclass(frozen=True, eq=False)
+class AngleResult:
+    """What :func:`tune_schedule` found at one angle: light and picklable (it comes back
+    from a worker process), unlike a :class:`~dualaxis.tuning.TuneResult`.
+
+    Attributes
+    ----------
+    angle_deg
+        Contour angle of the step, degrees.
+    seed
+        Seed of this angle's run (spawned from the schedule's seed).
+    params
+        Tuned parameter vector, ``(P,)``: six PID gains, then the compensator's.
+    fitness
+        Fitness ``O_bar`` of ``params`` (higher is better; NaN if not finite).
+    spec_met_x, spec_met_y
+        Whether each axis meets the step specification.
+    certified
+        Whether the certificate the fitness uses passes.
+    run_time
+        Wall time of the optimisation, s.
+    summary
+        Everything else: :meth:`TuneResult.to_dict` of the run (metrics, history, ...).
+    """
+
+    angle_deg: float
+    seed: int
+    params: np.ndarray
+    fitness: float
+    spec_met_x: bool
+    spec_met_y: bool
+    certified: bool
+    run_time: float
+    summary: dict[str, Any]
+
+    @property
+    def spec_met(self) -> bool:
+        """Whether both axes meet the specification."""
+        return self.spec_met_x and self.spec_met_y
+
+    def to_dict(self) -> dict[str, Any]:
+        """The run as strict-JSON-ready data (its ``TuneResult.to_dict()``, ``results.json``)."""
+        return self.summary
+
+
+def _tune_one(job: dict[str, Any]) -> AngleResult:
     """Worker: tune one angle and return a light, picklable summary."""
     problem = TuningProblem.paper(
         job["angle_deg"],
@@ -147,7 +192,18 @@ def _tune_one(job: dict[str, Any]) -> dict[str, Any]:
         popsize=job["popsize"],
         platform=job["platform"],
     )
-    return {"angle_deg": job["angle_deg"], "result": r.to_dict(), "params": r.params}
+    verdicts = r.evaluation.verdicts
+    return AngleResult(
+        angle_deg=job["angle_deg"],
+        seed=job["seed"],
+        params=r.params,
+        fitness=r.fitness,
+        spec_met_x=bool(verdicts["x"]["met"][0]),
+        spec_met_y=bool(verdicts["y"]["met"][0]),
+        certified=r.certified(),
+        run_time=r.run_time,
+        summary=r.to_dict(),
+    )
 
 
 def parse_angles(spec: str) -> np.ndarray:
@@ -189,13 +245,14 @@ def tune_schedule(
     form: str = "parallel",
     fitness: Fitness | None = None,
     workers: int = 1,
-    progress: Callable[[float, dict], None] | None = None,
-) -> tuple[GainSchedule, list[dict]]:
-    """Tune every angle (in ``workers`` processes) and return the schedule and the
-    per-angle results (``TuneResult.to_dict()`` of each, in angle order).
+    progress: Callable[[float, AngleResult], None] | None = None,
+) -> tuple[GainSchedule, list[AngleResult]]:
+    """Tune every angle (in ``workers`` processes); return the schedule and the per-angle
+    results in angle order (``[r.to_dict() for r in results]`` is ``results.json``).
 
     Each angle gets its own seed from ``numpy.random.SeedSequence(seed).spawn``, so the
-    schedule is repeatable whatever the number of workers.
+    schedule is repeatable whatever the number of workers. ``progress(angle_deg, result)``
+    is called as each angle finishes (in completion order).
     """
     angles = np.sort(np.asarray(angles_deg, float))
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
@@ -226,13 +283,13 @@ def tune_schedule(
     jobs = [{**base, "angle_deg": float(a), "seed": s} for a, s in zip(angles, seeds, strict=True)]
     # Validate the settings once in this process, so a bad option fails before forking.
     optimizer_settings(optimizer, n_parents, n_offspring, popsize, None)
-    done: dict[float, dict] = {}
+    done: dict[float, AngleResult] = {}
     if workers == 1:
         for job in jobs:
             out = _tune_one(job)
-            done[out["angle_deg"]] = out
+            done[out.angle_deg] = out
             if progress:
-                progress(out["angle_deg"], out["result"])
+                progress(out.angle_deg, out)
     else:
         # Each worker runs the compiled kernel on one thread so workers don't oversubscribe.
         env_threads = os.environ.get("NUMBA_NUM_THREADS")
@@ -244,21 +301,22 @@ def tune_schedule(
                 futures = [pool.submit(_tune_one, j) for j in jobs]
                 for fut in as_completed(futures):
                     out = fut.result()
-                    done[out["angle_deg"]] = out
+                    done[out.angle_deg] = out
                     if progress:
-                        progress(out["angle_deg"], out["result"])
+                        progress(out.angle_deg, out)
         finally:
             if env_threads is None:
                 os.environ.pop("NUMBA_NUM_THREADS", None)
             else:
                 os.environ["NUMBA_NUM_THREADS"] = env_threads
-    results = [done[float(a)]["result"] for a in angles]
-    params = np.array([done[float(a)]["params"] for a in angles])
+    results = [done[float(a)] for a in angles]
+    params = np.array([r.params for r in results])
     sched = GainSchedule(
         angles_deg=angles,
         gains=params[:, :6],
-        fitness=np.array([r["fitness"]["O_bar"] or 0.0 for r in results]),
-        spec_met=np.array([[r["spec"]["x"]["met"], r["spec"]["y"]["met"]] for r in results]),
+        # A non-finite fitness is tabulated as 0 (JSON has no NaN).
+        fitness=np.array([finite_or_none(r.fitness) or 0.0 for r in results]),
+        spec_met=np.array([[r.spec_met_x, r.spec_met_y] for r in results]),
         compensator=params[:, 6:],
         meta={
             "compensator": compensator,
