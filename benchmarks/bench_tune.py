@@ -52,12 +52,16 @@ def timed_calls(targets):
 
 
 def paper_tune(generations: int, n_parents: int, duration: float, seed: int = 0):
-    from dualaxis import fitness, kernel, tuning
+    from dualaxis import fitness, kernel
     from dualaxis.tuning import TuningProblem, tune
+    from dualaxis.tuning import problem as tuning_problem
 
     problem = TuningProblem.paper(15.0, "neural", duration=duration)
-    targets = [(kernel, "simulate_metrics"), (fitness, "certify"), (tuning, "certify")]
-    targets += [(m, "nominal_stable") for m in (fitness, tuning) if hasattr(m, "nominal_stable")]
+    # Patched where they are looked up: TuningProblem.feasible calls them in tuning.problem.
+    targets = [(kernel, "simulate_metrics"), (fitness, "certify"), (tuning_problem, "certify")]
+    targets += [
+        (m, "nominal_stable") for m in (fitness, tuning_problem) if hasattr(m, "nominal_stable")
+    ]
     with timed_calls(targets) as spent:
         t0 = time.perf_counter()
         res = tune(
@@ -133,8 +137,7 @@ def main() -> None:
                 workers=args.workers,
             )
             wall_s = time.perf_counter() - t0
-            per = [r.get("run_time") for r in results]
-            per = [p for p in per if p is not None]
+            per = [r.run_time for r in results]
             extra = f"; per angle {min(per):.1f}-{max(per):.1f} s inside the workers" if per else ""
             print(f"  wall time {wall_s:.1f} s for {angles.size} angles{extra}")
             print(f"  target <= 60 s: {'met' if wall_s <= 60.0 else 'NOT met'}")
