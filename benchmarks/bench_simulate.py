@@ -89,7 +89,7 @@ def bench_control(system, params, ref, n: int, repeats: int) -> tuple[float, flo
     forced_response alone), and the largest deviation from the kernel's no-compensator run."""
     import control
 
-    from dualaxis.kernel import simulate_kernel
+    from dualaxis.simulation import simulate_compiled as simulate_kernel
 
     structs = (system.controller_x, system.controller_y)
     sub = params[:n, :6]
@@ -138,7 +138,7 @@ FIRST_CALL = """
     import time
     t0 = time.perf_counter()
     import numpy as np
-    from dualaxis import kernel
+    from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator
     from dualaxis.plants import PRESETS
     from dualaxis.scenarios import StepScenario
@@ -146,9 +146,9 @@ FIRST_CALL = """
     t1 = time.perf_counter()
     system = DualAxisSystem(*PRESETS["paper-xy"], compensator=NeuralCompensator())
     p = np.r_[78.96, 2522.4, 1.04, 50.79, 1622.5, 0.674, np.full(10, 0.1)]
-    kernel.simulate_metrics(system, p, StepScenario(15.0, 0.01, 0.01))
+    kernel.metrics_compiled(system, p, StepScenario(15.0, 0.01, 0.01))
     t2 = time.perf_counter()
-    kernel.simulate_kernel(system, p, StepScenario(15.0, 0.01, 0.01))
+    kernel.simulate_compiled(system, p, StepScenario(15.0, 0.01, 0.01))
     t3 = time.perf_counter()
     print(t1 - t0, t2 - t1, t3 - t2)
 """
@@ -156,7 +156,7 @@ FIRST_CALL = """
 MEMORY = """
     import tracemalloc
     import numpy as np
-    from dualaxis import kernel
+    from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator
     from dualaxis.plants import PRESETS
     from dualaxis.scenarios import StepScenario
@@ -170,12 +170,12 @@ MEMORY = """
     rng = np.random.default_rng(0)
     gains = np.r_[78.96, 2522.4, 1.04, 50.79, 1622.5, 0.674] * rng.uniform(0.8, 1.2, ({b}, 6))
     p = np.hstack([gains, rng.normal(0, 0.5, ({b}, 10))])
-    kernel.simulate_metrics(system, p[:2], StepScenario(15.0, 0.01, 0.01))  # load the kernel
+    kernel.metrics_compiled(system, p[:2], StepScenario(15.0, 0.01, 0.01))  # load the kernel
     with open("/proc/self/clear_refs", "w") as f:  # reset the peak (VmHWM) to the current RSS
         f.write("5")
     before = status("VmRSS:")
     tracemalloc.start()
-    kernel.simulate_metrics(system, p, StepScenario(15.0, 0.01, {duration}))
+    kernel.metrics_compiled(system, p, StepScenario(15.0, 0.01, {duration}))
     _, traced = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     print(before, status("VmHWM:"), traced)
@@ -192,11 +192,11 @@ def main() -> None:
 
     import numba
 
-    from dualaxis import kernel
+    from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
     from dualaxis.plants import PRESETS
     from dualaxis.scenarios import StepScenario
-    from dualaxis.simulation import simulate
+    from dualaxis.simulation import simulate_reference as simulate
     from dualaxis.system import DualAxisSystem
 
     load0 = os.getloadavg()
@@ -211,12 +211,12 @@ def main() -> None:
         f"  numba {numba.__version__}, {numba.get_num_threads()} threads, {os.cpu_count()} CPUs, "
         f"load average {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}"
     )
-    kernel.simulate_metrics(system, params[:2], scenario)  # compile or load the kernel
+    kernel.metrics_compiled(system, params[:2], scenario)  # compile or load the kernel
     print(f"  threading layer: {numba.threading_layer()}")
 
     print(f"\nThroughput (best of {reps})")
-    t_met = best_time(lambda: kernel.simulate_metrics(system, params, scenario), reps)
-    t_ser = best_time(lambda: kernel.simulate_kernel(system, params, scenario), reps)
+    t_met = best_time(lambda: kernel.metrics_compiled(system, params, scenario), reps)
+    t_ser = best_time(lambda: kernel.simulate_compiled(system, params, scenario), reps)
     print(f"  kernel, metrics only   {fmt_rate(steps, t_met)}")
     print(f"  kernel, time series    {fmt_rate(steps, t_ser)}")
     t_np = best_time(lambda: simulate(system, params, scenario), max(1, min(reps, 2)))
@@ -252,11 +252,11 @@ def main() -> None:
     for name, comp in kinds.items():
         s = system.with_compensator(comp)
         p = population(s, B)
-        kernel.simulate_metrics(s, p[:2], scenario)
+        kernel.metrics_compiled(s, p[:2], scenario)
         row = [name]
         for nt in (1, threads):
             numba.set_num_threads(nt)
-            t = best_time(lambda s=s, p=p: kernel.simulate_metrics(s, p, scenario), reps)
+            t = best_time(lambda s=s, p=p: kernel.metrics_compiled(s, p, scenario), reps)
             row.append(t / steps * 1e9 * nt)  # CPU-ns per candidate-step
             row.append(steps / t / 1e6)
         numba.set_num_threads(threads)
@@ -268,8 +268,8 @@ def main() -> None:
         )
     print(f"  thread scaling (neural): {rows[2][4] / rows[2][2]:.2f} x on {threads} threads")
     tiny = StepScenario(ANGLE, AMPLITUDE, 0.01)  # 10 steps
-    t_call = best_time(lambda: kernel.simulate_metrics(system, params[:1], tiny), 20)
-    t_pack = best_time(lambda: kernel._pack(system, params[:1], tiny), 20)
+    t_call = best_time(lambda: kernel.metrics_compiled(system, params[:1], tiny), 20)
+    t_pack = best_time(lambda: kernel.kernel._pack(system, params[:1], tiny), 20)
     print(
         f"  fixed cost of a call (B = 1, 10 steps): {t_call * 1e3:.2f} ms, of which "
         f"{t_pack * 1e3:.2f} ms validating and packing in Python"
@@ -286,7 +286,7 @@ def main() -> None:
     if not args.quick:
         with tempfile.TemporaryDirectory() as tmp:
             imp, first, second = (
-                float(v) for v in fresh_process(FIRST_CALL, {"NUMBA_CACHE_DIR": tmp}).split()
+                float(v) for v in fresh_process(FIRST_CALL, {"NUMBA_CACHE_DIR": tmp, "DUALAXIS_CACHE_DIR": tmp}).split()
             )
         print(
             f"  cold (empty cache):       import {imp:.2f}, first call {first:.2f} (compile), next {second * 1e3:.1f} ms"

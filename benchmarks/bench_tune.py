@@ -79,7 +79,7 @@ def main() -> None:
     ap.add_argument("--skip-schedule", action="store_true")
     args = ap.parse_args()
 
-    from dualaxis import kernel
+    from dualaxis import simulation as kernel
     from dualaxis.tuning import TuningProblem, parse_angles, tune_schedule
 
     load0 = os.getloadavg()
@@ -88,7 +88,7 @@ def main() -> None:
     )
     # Load (or compile) the kernel before timing anything.
     warm = TuningProblem.paper(15.0, "neural")
-    kernel.simulate_metrics(warm.system, np.ones((1, warm.system.n_params)), warm.scenario)
+    kernel.metrics_compiled(warm.system, np.ones((1, warm.system.n_params)), warm.scenario)
 
     print(
         "\nPaper-sized tune: EP, omega_p = 100, l = 7, 25 generations, 15 deg, 3 s at 1 kHz, neural"

@@ -9,7 +9,7 @@ from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
 from dualaxis.plants import Plant
 from dualaxis.scenarios import Reference
-from dualaxis.simulation import simulate
+from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.system import DualAxisSystem
 
 

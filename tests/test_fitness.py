@@ -9,7 +9,7 @@ from dualaxis.fitness import Fitness, Specification, evaluate_fitness, penalty
 from dualaxis.metrics import evaluate
 from dualaxis.plants import PRESETS
 from dualaxis.scenarios import StepScenario
-from dualaxis.simulation import simulate
+from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.system import DualAxisSystem
 
 CASE4 = np.array([78.9624, 2522.41, 1.0407, 50.7922, 1622.53, 0.6741])

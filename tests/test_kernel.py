@@ -1,9 +1,9 @@
 """The compiled kernel against the numpy reference simulator and python-control.
 
-The reference :func:`dualaxis.simulation.simulate` is the specification: every signal of
-:func:`dualaxis.kernel.simulate_kernel` must agree with it to 1e-9 of that signal's
-largest magnitude (per candidate), in every configuration the reference covers, and
-:func:`dualaxis.kernel.simulate_metrics` must agree with ``metrics.evaluate`` of the
+The reference :func:`dualaxis.simulation.simulate_reference` is the specification: every
+signal of :func:`dualaxis.simulation.simulate_compiled` must agree with it to 1e-9 of that
+signal's largest magnitude (per candidate), in every configuration the reference covers,
+and :func:`dualaxis.simulation.metrics_compiled` must agree with ``metrics.evaluate`` of the
 reference run. The linear loop without compensator is also checked against
 ``control.forced_response`` of the closed-loop transfer function built independently.
 """
@@ -19,14 +19,21 @@ import control
 import numpy as np
 import pytest
 
-from dualaxis import kernel
+from dualaxis.compensators.fast_tanh import fast_tanh
 from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
 from dualaxis.metrics import evaluate
 from dualaxis.plants import PRESETS, Plant
 from dualaxis.scenarios import StepScenario, TrajectoryScenario
-from dualaxis.simulation import simulate
+from dualaxis.simulation import (
+    kernel_supports,
+    metrics_compiled,
+    simulate_compiled,
+    simulate_metrics,
+)
+from dualaxis.simulation import simulate as simulate_auto
+from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.system import DualAxisSystem
 
 SIGNALS = ("x", "y", "e_x", "e_y", "contour_error", "u_x", "u_y", "d")
@@ -233,7 +240,7 @@ def test_kernel_matches_reference(case: Case):
         assert np.all(bind.any(axis=1))
     if case.comp != "none" and case.scenario != "step0":  # at 0 deg eps stays exactly 0
         assert np.max(np.abs(ref.d)) > 0
-    assert_agree(kernel.simulate_kernel(system, params, scenario), ref)
+    assert_agree(simulate_compiled(system, params, scenario), ref)
 
 
 def test_network_saturates_in_the_tests():
@@ -257,16 +264,16 @@ def test_gain_schedule_matches_reference():
     s = 1.0 + 0.2 * np.sin(ref_t.theta)[:, None]
     sched = np.hstack([np.array(NOMINAL["X"]) * s, np.array(NOMINAL["Y"]) / s])
     ref = simulate(system, params, scenario, scheduled_gains=sched)
-    got = kernel.simulate_kernel(system, params, scenario, scheduled_gains=sched)
+    got = simulate_compiled(system, params, scenario, scheduled_gains=sched)
     assert_agree(got, ref)
     # The schedule matters: without it the result differs.
-    plain = kernel.simulate_kernel(system, params, scenario)
+    plain = simulate_compiled(system, params, scenario)
     assert np.max(np.abs(plain.x - ref.x)) > 1e-6 * np.max(np.abs(ref.x))
     targets = (float(ref.reference.x[-1]), float(ref.reference.y[-1]))
-    m = kernel.simulate_metrics(system, params, scenario, targets, scheduled_gains=sched)
+    m = metrics_compiled(system, params, scenario, targets, scheduled_gains=sched)
     assert_metrics_agree(m, evaluate(ref, targets), ref)
     with pytest.raises(DesignError, match="scheduled_gains"):
-        kernel.simulate_kernel(system, params, scenario, scheduled_gains=sched[:-1])
+        simulate_compiled(system, params, scenario, scheduled_gains=sched[:-1])
 
 
 def test_batch_of_one_equals_the_same_candidate_in_a_batch():
@@ -274,13 +281,13 @@ def test_batch_of_one_equals_the_same_candidate_in_a_batch():
     system = build(Case(comp="neural5", limit=False))
     params = draw_params(system, 37, seed=3)  # 37: not a multiple of the block size
     scenario = StepScenario(30.0, AMPLITUDE, 0.2)
-    full = kernel.simulate_kernel(system, params, scenario)
-    mfull = kernel.simulate_metrics(system, params, scenario)
+    full = simulate_compiled(system, params, scenario)
+    mfull = metrics_compiled(system, params, scenario)
     for i in (0, 15, 16, 36):
-        one = kernel.simulate_kernel(system, params[i], scenario)
+        one = simulate_compiled(system, params[i], scenario)
         for name in SIGNALS:
             np.testing.assert_array_equal(getattr(one, name)[0], getattr(full, name)[i])
-        mone = kernel.simulate_metrics(system, params[i : i + 1], scenario)
+        mone = metrics_compiled(system, params[i : i + 1], scenario)
         assert mone.to_dict(0) == mfull.to_dict(i)
 
 
@@ -336,7 +343,7 @@ def test_metrics_pass_matches_evaluate_of_reference(comp, angle, duration):
     scenario = StepScenario(angle, AMPLITUDE, duration)
     res = simulate(system, params, scenario)
     ref = evaluate(res, scenario.targets)
-    got = kernel.simulate_metrics(system, params, scenario)
+    got = metrics_compiled(system, params, scenario)
     assert_metrics_agree(got, ref, res)
     if duration < 0.01:
         assert np.all(np.isinf(got.x.rise_time)) and np.all(np.isinf(got.x.settling_time))
@@ -355,10 +362,10 @@ def test_metrics_pass_on_a_trajectory_and_with_limits():
     res = simulate(system, params, scenario)
     targets = (float(res.reference.x[-1]), float(res.reference.y[-1]))
     ref = evaluate(res, targets)
-    got = kernel.simulate_metrics(system, params, scenario, targets)
+    got = metrics_compiled(system, params, scenario, targets)
     assert_metrics_agree(got, ref, res)
     with pytest.raises(DesignError, match="targets"):
-        kernel.simulate_metrics(system, params, scenario)
+        metrics_compiled(system, params, scenario)
 
 
 def test_metrics_pass_stores_no_time_series():
@@ -366,9 +373,9 @@ def test_metrics_pass_stores_no_time_series():
     system = build(Case())
     params = draw_params(system, 256, seed=2)
     scenario = StepScenario(15.0, AMPLITUDE, 10.0)  # 10,001 samples: one series is 20 MB
-    kernel.simulate_metrics(system, params[:1], StepScenario(15.0, AMPLITUDE, 0.01))
+    metrics_compiled(system, params[:1], StepScenario(15.0, AMPLITUDE, 0.01))
     tracemalloc.start()
-    kernel.simulate_metrics(system, params, scenario)
+    metrics_compiled(system, params, scenario)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert peak < 0.1 * 256 * 10_001 * 8  # what remains is O(K): the sampled reference
@@ -384,7 +391,7 @@ def test_kernel_matches_forced_response_without_compensator(form):
     system = DualAxisSystem(PAPER_X, PAPER_Y, h, st, st, NoCompensator())
     params = draw_params(system, 2, seed=4)
     scenario = StepScenario(15.0, AMPLITUDE, 0.5)
-    got = kernel.simulate_kernel(system, params, scenario)
+    got = simulate_compiled(system, params, scenario)
     ref = scenario.sample(h)
     for i in range(2):
         for plant, gains, r, y in (
@@ -415,13 +422,13 @@ def test_tanh_within_a_few_ulp_of_numpy():
             [0.0, -0.0, 0.17, 0.3465, 0.3466, 19.0, 22.0, 1e300, -1e300, 5e-324],
         ]
     )
-    got = np.array([kernel._tanh(v) for v in z])
+    got = np.array([fast_tanh(v) for v in z])
     exp = np.tanh(z)
     ulp = np.abs(got - exp) / np.spacing(np.abs(exp))
     assert np.max(ulp) <= 4
-    assert math.copysign(1.0, kernel._tanh(-0.0)) == -1.0
-    assert kernel._tanh(math.inf) == 1.0 and kernel._tanh(-math.inf) == -1.0
-    assert math.isnan(kernel._tanh(math.nan))
+    assert math.copysign(1.0, fast_tanh(-0.0)) == -1.0
+    assert fast_tanh(math.inf) == 1.0 and fast_tanh(-math.inf) == -1.0
+    assert math.isnan(fast_tanh(math.nan))
 
 
 class ArctanNeural(NeuralCompensator):
@@ -431,43 +438,37 @@ class ArctanNeural(NeuralCompensator):
         return self.lam * np.arctan(0.5 * self.beta * t)
 
 
-def test_dispatch_and_fallback(monkeypatch):
+def test_dispatch_and_fallback():
     system = build(Case(comp="neural3"))
     params = draw_params(system, 3, seed=9)
     scenario = StepScenario(15.0, AMPLITUDE, 0.1)
     ref = simulate(system, params, scenario)
-    assert kernel.kernel_supports(system)
-    assert_agree(kernel.run(system, params, scenario), ref)
-    assert_agree(kernel.run(system, params, scenario, engine="kernel"), ref)
-    np.testing.assert_array_equal(kernel.run(system, params, scenario, engine="numpy").x, ref.x)
-    m = kernel.run_metrics(system, params, scenario, engine="numpy")
+    assert kernel_supports(system)
+    assert_agree(simulate_auto(system, params, scenario), ref)
+    assert_agree(simulate_auto(system, params, scenario, engine="kernel"), ref)
+    np.testing.assert_array_equal(simulate_auto(system, params, scenario, engine="numpy").x, ref.x)
+    m = simulate_metrics(system, params, scenario, engine="numpy")
     assert m.to_dict(1) == evaluate(ref, scenario.targets).to_dict(1)
     with pytest.raises(DesignError, match="engine"):
-        kernel.run(system, params, scenario, engine="fast")
+        simulate_auto(system, params, scenario, engine="fast")
 
     other = system.with_compensator(ArctanNeural())
-    assert not kernel.kernel_supports(other)
-    fallback = kernel.run(other, params, scenario)  # auto: the reference
+    assert not kernel_supports(other)
+    fallback = simulate_auto(other, params, scenario)  # auto: the reference
     np.testing.assert_array_equal(fallback.d, simulate(other, params, scenario).d)
     assert np.max(np.abs(fallback.d - ref.d)) > 0
     with pytest.raises(DesignError, match="ArctanNeural"):
-        kernel.run(other, params, scenario, engine="kernel")
-    mf = kernel.run_metrics(other, params, scenario)
+        simulate_auto(other, params, scenario, engine="kernel")
+    mf = simulate_metrics(other, params, scenario)
     assert mf.to_dict(0) == evaluate(fallback, scenario.targets).to_dict(0)
-
-    monkeypatch.setattr(kernel, "HAVE_NUMBA", False)
-    assert not kernel.kernel_supports(system)
-    np.testing.assert_array_equal(kernel.run(system, params, scenario).x, ref.x)
-    with pytest.raises(DesignError, match="numba"):
-        kernel.simulate_kernel(system, params, scenario)
 
 
 def test_bad_parameters_are_refused_like_the_reference():
     system = build(Case(comp="pid"))
     with pytest.raises(DesignError, match="columns"):
-        kernel.simulate_kernel(system, np.ones((2, 5)), StepScenario())
+        simulate_compiled(system, np.ones((2, 5)), StepScenario())
     with pytest.raises(DesignError, match="targets"):
-        kernel.simulate_metrics(system, np.ones(9), StepScenario(), targets=(1.0, math.nan))
+        metrics_compiled(system, np.ones(9), StepScenario(), targets=(1.0, math.nan))
 
 
 def test_metrics_pass_on_diverging_candidates_matches_numpy_nan_semantics():
@@ -481,7 +482,7 @@ def test_metrics_pass_on_diverging_candidates_matches_numpy_nan_semantics():
     with np.errstate(all="ignore"):
         res = simulate(system, params, scenario)
         ref = evaluate(res, scenario.targets)
-        got = kernel.simulate_metrics(system, params, scenario)
+        got = metrics_compiled(system, params, scenario)
     assert np.isnan(res.x[1, -1]) and np.max(np.abs(res.y[2])) > 1e100  # they do diverge
     for axis in ("x", "y"):
         a, b = getattr(got, axis), getattr(ref, axis)

@@ -21,7 +21,7 @@ from dualaxis.metrics import (
 )
 from dualaxis.plants import PRESETS
 from dualaxis.scenarios import StepScenario
-from dualaxis.simulation import simulate
+from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.system import DualAxisSystem
 
 

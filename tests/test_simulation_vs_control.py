@@ -33,7 +33,7 @@ from dualaxis.controllers import FORMS, PIDStructure
 from dualaxis.metrics import axis_step_metrics
 from dualaxis.plants import PRESETS, Plant
 from dualaxis.scenarios import Reference, StepScenario, time_grid
-from dualaxis.simulation import simulate
+from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.system import DualAxisSystem
 
 # (kp, ki, kd) per axis.

@@ -27,7 +27,7 @@ from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
 from dualaxis.plants import PRESETS, Plant, discretize
 from dualaxis.scenarios import StepScenario
-from dualaxis.simulation import simulate
+from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.stability import (
     axis_loop,
     certify,

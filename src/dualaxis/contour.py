@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba.extending import register_jitable
 from scipy.spatial import cKDTree
 
 from .errors import DesignError
@@ -22,7 +23,19 @@ __all__ = [
     "Path",
     "contour_error",
     "contour_projections",
+    "line_contour_error",
 ]
+
+
+@register_jitable(inline="always")
+def line_contour_error(e_x, e_y, sin_theta, cos_theta):
+    """Eq. 1 from the direction's sine and cosine: ``eps = sin(theta) e_x - cos(theta) e_y``.
+
+    The one definition used by both simulators (plain arithmetic: numpy arrays in the
+    reference, numba scalars in the compiled kernel) and by :func:`contour_error`.
+    Tracking errors in m; the result is the signed distance in m.
+    """
+    return sin_theta * e_x - cos_theta * e_y
 
 
 def contour_error(e_x, e_y, theta):
@@ -35,7 +48,7 @@ def contour_error(e_x, e_y, theta):
     theta
         Angle of the line (tangent) to the X axis, rad.
     """
-    return np.sin(theta) * np.asarray(e_x) - np.cos(theta) * np.asarray(e_y)
+    return line_contour_error(np.asarray(e_x), np.asarray(e_y), np.sin(theta), np.cos(theta))
 
 
 def contour_projections(e_x, e_y, theta):

@@ -26,12 +26,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba.extending import overload, register_jitable
 
 from .errors import DesignError
 
 __all__ = [
     "FORMS",
     "PIDStructure",
+    "filtered_derivative",
+    "pid_law",
     "pid_polynomials",
 ]
 
@@ -102,6 +105,89 @@ class PIDStructure:
         if self.c is not None:
             out["c"] = self.c
         return out
+
+
+def select(cond, a, b):
+    """``a`` where ``cond`` else ``b``: ``np.where`` for arrays; a plain conditional
+    expression in compiled code (numba's ``np.where`` on scalars allocates)."""
+    return np.where(cond, a, b)
+
+
+@overload(select, inline="always")
+def _select_compiled(cond, a, b):
+    def impl(cond, a, b):  # pragma: no cover - compiled
+        return a if cond else b
+
+    return impl
+
+
+def clip_symmetric(u, limit):
+    """``u`` limited to ``[-limit, limit]``; NaN passes through, as with ``np.clip``."""
+    return np.minimum(np.maximum(u, -limit), limit)
+
+
+@overload(clip_symmetric, inline="always")
+def _clip_symmetric_compiled(u, limit):
+    def impl(u, limit):  # pragma: no cover - compiled
+        return limit if u > limit else (-limit if u < -limit else u)
+
+    return impl
+
+
+@register_jitable(inline="always")
+def filtered_derivative(prev, v, v_prev, filter_time, h):
+    """One backward-Euler step of ``s / (1 + Tf s)``: ``(Tf D[k-1] + v[k] - v[k-1]) / (Tf + h)``.
+
+    Plain arithmetic, so the same source serves numpy arrays (the reference simulator)
+    and scalars compiled by numba (the kernel): one definition of the law, two engines.
+    ``filter_time`` ``Tf`` (s) = 0 gives the backward difference ``(v[k] - v[k-1]) / h``.
+    """
+    return (filter_time * prev + (v - v_prev)) / (filter_time + h)
+
+
+@register_jitable(inline="always")
+def pid_law(kp, ki, kd, b, c, filter_time, h, limit, r, y, feedforward, integral, deriv, v_prev):
+    """One sample of the 2-DOF PID of this module, with conditional-integration anti-windup.
+
+    Parameters
+    ----------
+    kp, ki, kd
+        Gains (V/m, V/(m s), V s/m).
+    b, c
+        Setpoint weights of the proportional and derivative terms.
+    filter_time, h
+        Derivative filter ``Tf = 1/N`` and sample time, s.
+    limit
+        Output limit, V (``inf`` for an unlimited drive: the hold and the clip are then
+        no-ops, bit for bit).
+    r, y, feedforward
+        Setpoint and measurement (m), and the command added before the limit (V).
+    integral, deriv, v_prev
+        The state: ``I[k-1]`` (m s), ``D[k-1]`` (m/s), ``v[k-1] = c r - y`` (m).
+
+    Returns
+    -------
+    u, integral, deriv, v
+        The (limited) command and the new state.
+
+    Plain arithmetic plus :func:`select` and :func:`clip_symmetric`, valid for numpy
+    arrays and for numba scalars alike, so the reference simulator and the compiled
+    kernel run the same source. NaN passes through the clip as through ``np.clip``.
+    """
+    e = r - y
+    v = c * r - y
+    deriv = filtered_derivative(deriv, v, v_prev, filter_time, h)
+    held = integral
+    integral = integral + h * e
+    p = kp * (b * r - y)
+    u = p + ki * integral + kd * deriv + feedforward
+    # Conditional integration: hold the integrator while saturated and the error would
+    # push the output further into the limit; the command is recomputed either way.
+    hold = (abs(u) > limit) & (e * u > 0.0)
+    integral = select(hold, held, integral)
+    u = p + ki * integral + kd * deriv + feedforward
+    u = clip_symmetric(u, limit)
+    return u, integral, deriv, v
 
 
 def check_gains(gains: np.ndarray, what: str = "PID gains") -> np.ndarray:

@@ -11,7 +11,7 @@ from .errors import DesignError
 from .metrics import contour_stats
 from .metrics import evaluate as evaluate_metrics
 from .scenarios import StepScenario
-from .simulation import simulate
+from .simulation import simulate_reference as simulate
 from .stability import certify
 from .system import DualAxisSystem
 

@@ -269,7 +269,7 @@ def evaluate_fitness(
 
 
 def _evaluate(system, p, scenario, fit, engine, with_certificate) -> FitnessResult:
-    from .kernel import run_metrics
+    from .simulation import simulate_metrics
 
     if with_certificate:
         cert = certify(system, p, scenario.theta)
@@ -277,7 +277,7 @@ def _evaluate(system, p, scenario, fit, engine, with_certificate) -> FitnessResu
     else:
         cert = None
         stable = np.all(nominal_stable(system, p), axis=1)
-    m = run_metrics(system, p, scenario, engine=engine)
+    m = simulate_metrics(system, p, scenario, engine=engine)
     a = abs(scenario.amplitude)
     tf = scenario.duration
     c = np.abs(m.cross_covariance) / a**2

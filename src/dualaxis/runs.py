@@ -25,7 +25,7 @@ from .figures import (
     step_response_figure,
 )
 from .jsonio import dumps
-from .kernel import run as simulate_run
+from .simulation import simulate as simulate_run
 
 __all__ = [
     "check_output_dir",

@@ -34,7 +34,7 @@ from ..contour import Path
 from ..design import arc_scenario
 from ..metrics import contour_stats
 from ..scenarios import Reference
-from ..simulation import simulate
+from ..simulation import simulate_reference as simulate
 from ..stability import certify
 from .case1 import xy_system
 from .common import (

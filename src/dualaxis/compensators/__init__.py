@@ -1,0 +1,33 @@
+"""Cross-coupling compensators ``d = C_c(.)`` acting on the contour error ``eps``.
+
+Each kind lives in its own module and declares everything about itself (parameters and
+bounds, design-file keys, reference and compiled updates, certificate terms): see
+:mod:`dualaxis.compensators.base` and ``docs/extending.md``.
+
+Kinds
+-----
+``none``    (:mod:`.none`)   ``d = 0``, the paper's Case 1.
+``pid``     (:mod:`.pid`)    Koren's cross-coupling PID on ``eps``.
+``neural``  (:mod:`.neural`) the paper's 2-H-1 network on ``(eps, D eps)``.
+"""
+
+from __future__ import annotations
+
+from .base import CompiledStage, Compensator, check_filter
+from .neural import NeuralCompensator
+from .none import NoCompensator
+from .pid import PIDCompensator
+from .registry import KINDS, compensator_class, make_compensator, register
+
+__all__ = [
+    "KINDS",
+    "CompiledStage",
+    "Compensator",
+    "NeuralCompensator",
+    "NoCompensator",
+    "PIDCompensator",
+    "check_filter",
+    "compensator_class",
+    "make_compensator",
+    "register",
+]

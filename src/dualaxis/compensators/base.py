@@ -1,0 +1,202 @@
+"""The compensator interface: everything a cross-coupling compensator declares about itself.
+
+A compensator ``d = C_c(eps, ...)`` acts on the contour error ``eps`` (m) and its output
+``d`` (V) enters the drives as ``+sin(theta) d`` (X) and ``-cos(theta) d`` (Y) (Eq. 3). A
+subclass is a small frozen description of the compensator's *structure* (settings that
+are not tuned, e.g. a filter or the hidden-layer size) and declares, in its own module:
+
+* its parameters: :attr:`param_names` and :meth:`parameter_bounds` (the tuner's box);
+* its design-file keys: :meth:`from_table` (read) and :meth:`as_dict` (write);
+* its reference update (numpy, batched over candidates): :meth:`reference_init` and
+  :meth:`reference_step`, used by :func:`dualaxis.simulation.reference.simulate_reference`;
+* its compiled update (numba): :meth:`compiled` returns a :class:`CompiledStage` of two
+  functions that the kernel generator (:mod:`dualaxis.simulation.kernel.build`) splices
+  into the compiled loop, plus the settings they read;
+* what the certificate needs: :meth:`gain_bound`, :meth:`linear_map`, :meth:`eps_gain` and
+  :meth:`loop_gain` (see :mod:`dualaxis.stability.certificate`).
+
+Register a subclass with :func:`dualaxis.compensators.register` to make its ``kind``
+usable in design files, the CLI and the tuner. ``docs/extending.md`` walks through a
+complete example.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
+
+import numpy as np
+
+from ..errors import DesignError
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from ..stability.loops import AxisLoop
+
+__all__ = ["CompiledStage", "Compensator", "check_filter"]
+
+
+def check_filter(n: Any, what: str = "compensator derivative filter N") -> None:
+    """Refuse a derivative-filter bandwidth that is not positive (rad/s) or ``inf``."""
+    if isinstance(n, bool) or not isinstance(n, int | float) or math.isnan(n) or n <= 0:
+        raise DesignError(f"{what} must be positive (rad/s) or inf, got {n!r}")
+
+
+class CompiledStage(NamedTuple):
+    """The compensator's part of the compiled loop.
+
+    Both functions are numba ``njit`` functions (``inline="always"`` is recommended: they
+    run once per sample inside the kernel's time loop), called on a *block* of ``n``
+    candidates advanced together:
+
+    ``init(cp, cs, n) -> ws``
+        Allocate and initialise the compensator's workspace for the block (any numba
+        value: an array or a tuple of arrays). ``cp`` is ``(P, n)``: one row per
+        parameter, one column per candidate; ``cs`` the float64 ``settings``.
+    ``update(ws, cp, cs, eps, d, n, h)``
+        One sample: read the contour errors ``eps`` (``(n,)``, m), write the outputs
+        ``d`` (``(n,)``, V); ``h`` is the sample time (s).
+
+    ``settings`` is a 1-D float64 array of the structure's constants (filter time
+    constants, sizes), passed to both functions as ``cs``.
+    """
+
+    init: Any
+    update: Any
+    settings: np.ndarray
+
+
+@dataclass(frozen=True)
+class Compensator:
+    """Base class of compensator structures; subclasses set :attr:`kind`.
+
+    A population of candidates carries the compensator's parameters as a ``(B, P)``
+    array, one row per candidate, columns in :attr:`param_names` order.
+    """
+
+    #: Name in design files (``[compensator] kind = ...``) and on the CLI.
+    kind: ClassVar[str] = ""
+    #: Whether ``d`` is a linear time-invariant function of ``eps`` (the certificate
+    #: then uses the exact H-infinity norm of the coupled loop).
+    linear: ClassVar[bool] = True
+    #: Whether the compensator can act at all (``False`` only for "no compensator").
+    active: ClassVar[bool] = True
+
+    # ------------------------------------------------------------------ parameters
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Names of the tuned parameters, in the order of a parameter row."""
+        return ()
+
+    @property
+    def n_params(self) -> int:
+        return len(self.param_names)
+
+    def parameter_bounds(self) -> list[tuple[float, float, str]]:
+        """The tuner's default box: ``(lower, upper, "log" | "linear")`` per parameter."""
+        return []
+
+    def check_params(self, params: Any, what: str = "compensator parameters") -> np.ndarray:
+        """Validate and return a ``(B, P)`` float array."""
+        p = np.asarray(params, dtype=float)
+        if p.ndim == 1:
+            p = p[None, :]
+        if p.ndim != 2 or p.shape[1] != self.n_params:
+            raise DesignError(
+                f"{what}: a {self.kind!r} compensator takes {self.n_params} parameters "
+                f"({', '.join(self.param_names) or 'none'}), got shape {p.shape}"
+            )
+        if not np.all(np.isfinite(p)):
+            raise DesignError(f"{what} contain a non-finite value (NaN or inf)")
+        return p
+
+    # ------------------------------------------------------------------ design files
+    @classmethod
+    def from_table(cls, table: Any) -> tuple[Compensator, list[float]]:
+        """Read the ``[compensator]`` table (``kind`` already consumed).
+
+        ``table`` offers ``number``, ``numbers``, ``matrix``, ``string``, ``has`` and
+        ``finish`` (:class:`dualaxis.io.design.Table`); return the structure and the
+        parameter row. Unknown keys are refused by ``table.finish()``.
+        """
+        table.finish()
+        return cls(), []
+
+    def as_dict(self, params: np.ndarray | None = None) -> dict:
+        """The ``[compensator]`` table: ``kind``, the structure, and the parameters of
+        the first row of ``params`` if given (inverse of :meth:`from_table`)."""
+        return {"kind": self.kind}
+
+    # ------------------------------------------------------------------ simulation
+    def reference_init(self, params: np.ndarray, sample_time: float) -> Any:
+        """The state of the numpy reference update for ``B`` candidates."""
+        return None
+
+    def reference_step(self, state: Any, params: np.ndarray, eps: np.ndarray) -> np.ndarray:
+        """One sample of the reference update: ``(B,)`` contour errors (m) -> ``d`` (V)."""
+        raise NotImplementedError
+
+    @classmethod
+    def declares_compiled(cls) -> bool:
+        """Whether this very class declares :meth:`compiled`.
+
+        A subclass may change the law (say, the activation) without touching the compiled
+        update it inherits, so the kernel uses a compiled update only for the class that
+        declares it; a subclass that keeps its parent's law says so by declaring
+        ``compiled`` again (``return super().compiled()``)."""
+        return "compiled" in cls.__dict__
+
+    def compiled(self) -> CompiledStage:
+        """The compiled update spliced into the kernel (see :class:`CompiledStage`)."""
+        raise NotImplementedError(
+            f"compensator {self.kind!r} has no compiled update; use engine='numpy'"
+        )
+
+    @property
+    def filter_time(self) -> float:
+        """Time constant ``1/N`` (s) of a derivative input; 0 for an ideal derivative."""
+        n = getattr(self, "derivative_filter", math.inf)
+        return 0.0 if math.isinf(n) else 1.0 / n
+
+    # ------------------------------------------------------------------ certificate
+    def gain_bound(self, params: np.ndarray) -> np.ndarray:
+        """``gamma_c`` per candidate: ``|d| <= gamma_c ||v||`` for the static map from the
+        compensator's input vector ``v`` to ``d`` (``(B,)``)."""
+        return np.zeros(self.check_params(params).shape[0])
+
+    def linear_map(
+        self, params: np.ndarray, domain: str, sample_time: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(num, den)`` (``(B, n)`` polynomials, highest power first, in ``w = z - 1``
+        for ``domain="discrete"`` or ``s``) of the map ``eps -> d``: exact for a linear
+        compensator, its linearisation at ``eps = 0`` otherwise."""
+        nb = self.check_params(params).shape[0]
+        return np.zeros((nb, 1)), np.ones((nb, 1))
+
+    def eps_gain(
+        self,
+        params: np.ndarray,
+        linear_map: tuple[np.ndarray, np.ndarray],
+        domain: str,
+        sample_time: float,
+        min_decay: float,
+    ) -> np.ndarray:
+        """``gamma_eps``: a bound on the gain from ``eps`` to ``d`` (V/m), ``(B,)``."""
+        return np.zeros(self.check_params(params).shape[0])
+
+    def loop_gain(
+        self,
+        params: np.ndarray,
+        loops: tuple[AxisLoop, AxisLoop],
+        nominal: np.ndarray,
+        poles: tuple[np.ndarray, np.ndarray],
+        weights: tuple[float, float],
+        gamma_eps: np.ndarray,
+        norms: tuple[np.ndarray, np.ndarray],
+        domain: str,
+    ) -> np.ndarray | None:
+        """A bound on the gain around the coupling loop at a *constant* angle, or
+        ``None`` to let the certificate use the exact H-infinity norm of the coupled
+        loop (valid for linear compensators). ``weights`` are ``(sin^2, cos^2)``,
+        ``norms`` the axes' ``||H||_inf``."""
+        return None

@@ -1,0 +1,125 @@
+"""The compiled loop: stages composed per sample, blocks of candidates in parallel.
+
+This module is also a *template*: :mod:`.build` writes a copy of it per compensator
+(into the kernel cache directory) and binds ``compensator_init`` /
+``compensator_update`` to that compensator's compiled stage, so that numba compiles —
+and caches on disk — one specialised loop per compensator kind, with the compensator's
+update inlined. The names bound here (the ``none`` compensator's) only make this file a
+valid module; the package never calls this module's ``kernel`` directly.
+
+Each sample ``k``: reference -> sensor -> errors and Eq. 1 -> compensator -> two PIDs
+with the Eq. 3 feed-forward -> output (time series, or metrics accumulated in the pass)
+-> plant. Exactly the update order of
+:func:`dualaxis.simulation.reference.simulate_reference`, with the same floating-point
+expressions, so the two agree to rounding.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from dualaxis.compensators.none import NoCompensator
+from dualaxis.simulation.kernel.metrics_pass import metrics_finish, metrics_init, metrics_step
+from dualaxis.simulation.kernel.stages import (
+    errors,
+    measure,
+    plant_update,
+    pid_axis,
+    record_series,
+)
+
+_DEFAULT = NoCompensator().compiled()
+compensator_init = _DEFAULT.init  # rebound by build.py in each generated copy
+compensator_update = _DEFAULT.update  # rebound by build.py in each generated copy
+
+#: Largest number of candidates advanced together by one thread (see ``block_size``).
+MAX_BLOCK = 64
+#: Kernel modes.
+SERIES, METRICS = 0, 1
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def block(
+    i0, i1, ax, bx, cx, ay, by, cy, gains, ctrl, pc, csettings, h,
+    t, rx, ry, sn, cs, tw, gain_sched, mode, targets, out, raw,
+):  # fmt: skip
+    """Simulate candidates ``i0 .. i1-1`` together: time outside, candidates inside.
+
+    A single candidate's sample is one long dependency chain (measure, errors,
+    compensator, PID, plant) that leaves the CPU mostly idle. Advancing a block of
+    independent candidates per sample lets their chains overlap, and short passes over
+    unit-stride rows of block-local arrays let LLVM vectorise several of them.
+
+    Writes the series (mode ``SERIES``) into ``out[:, i, :]`` or the raw metrics (mode
+    ``METRICS``) into ``raw[i, :]``.
+    """
+    n = i1 - i0
+    nk = t.size
+    tx, ty = targets[0], targets[1]
+    metrics = mode == METRICS
+    do_x = metrics and tx != 0.0 and math.isfinite(tx)
+    do_y = metrics and ty != 0.0 and math.isfinite(ty)
+    # Per-sample gains shared by all candidates (gain scheduling), else per candidate.
+    scheduled = gain_sched.shape[0] > 0
+
+    # Block-local copies, one row per quantity and one column per candidate. The shared
+    # inputs are copied too: the stages take arrays, and reference counts on arrays that
+    # both threads touch would bounce a cache line between the cores at every sample.
+    ax, bx, cx, ay, by, cy, ctrl = ax.copy(), bx.copy(), cx.copy(), ay.copy(), by.copy(), cy.copy(), ctrl.copy()
+    ctrl_x, ctrl_y = ctrl[0].copy(), ctrl[1].copy()
+    gk = np.empty((6, n))
+    for j in range(n):
+        for c in range(6):
+            gk[c, j] = gains[i0 + j, c]
+    npc = pc.shape[1]
+    cp = np.empty((npc, n))
+    for j in range(n):
+        for c in range(npc):
+            cp[c, j] = pc[i0 + j, c]
+    sx = np.zeros((ax.shape[0], n))
+    sy = np.zeros((ay.shape[0], n))
+    tmp = np.zeros(max(ax.shape[0], ay.shape[0]))
+    pst_x = np.zeros((3, n))
+    pst_y = np.zeros((3, n))
+    yx, yy, ex, ey = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    eps, d, ux, uy = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    ws = compensator_init(cp, csettings, n)
+    ma, acc = metrics_init(n)
+
+    for k in range(nk):
+        rxk, ryk, snk, csk, tk = rx[k], ry[k], sn[k], cs[k], t[k]
+        tkm1 = t[k - 1] if k > 0 else tk
+        if scheduled:
+            for c in range(6):
+                for j in range(n):
+                    gk[c, j] = gain_sched[k, c]
+        measure(sx, cx, yx, n)
+        measure(sy, cy, yy, n)
+        errors(rxk, ryk, snk, csk, yx, yy, ex, ey, eps, n)
+        compensator_update(ws, cp, csettings, eps, d, n, h)
+        pid_axis(gk, 0, ctrl_x, h, rxk, yx, snk, d, pst_x, ux, n)
+        pid_axis(gk, 3, ctrl_y, h, ryk, yy, -csk, d, pst_y, uy, n)
+        if metrics:
+            metrics_step(ma, acc, k, nk, tk, tkm1, tw[k], yx, yy, eps, tx, ty, do_x, do_y, n)
+        else:
+            record_series(out, i0, k, yx, yy, ex, ey, eps, ux, uy, d, n)
+        plant_update(ax, bx, sx, ux, tmp, n)
+        plant_update(ay, by, sy, uy, tmp, n)
+
+    if metrics:
+        metrics_finish(ma, acc, t, i0, n, raw)
+
+
+@njit(parallel=True, cache=True, fastmath=False, error_model="numpy")
+def kernel(
+    bsize, ax, bx, cx, ay, by, cy, gains, ctrl, pc, csettings, h,
+    t, rx, ry, sn, cs, tw, gain_sched, mode, targets, out, raw,
+):  # fmt: skip
+    """All candidates, in parallel blocks of ``bsize``; see :func:`block`."""
+    nb = gains.shape[0]
+    for blk in prange((nb + bsize - 1) // bsize):
+        block(
+            blk * bsize, min(nb, (blk + 1) * bsize), ax, bx, cx, ay, by, cy, gains, ctrl,
+            pc, csettings, h, t, rx, ry, sn, cs, tw, gain_sched, mode, targets, out, raw,
+        )  # fmt: skip

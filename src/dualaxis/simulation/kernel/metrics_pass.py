@@ -1,0 +1,213 @@
+"""The metrics stage of the compiled loop: step and contour metrics accumulated in the pass.
+
+Instead of storing time series, the metrics pass keeps, per candidate, what
+:func:`dualaxis.metrics.evaluate` would compute from them: the first 10 % / 90 %
+crossings and the last exit from the 2 % band (interpolated as
+:func:`dualaxis.metrics.step_info`), the peaks with NaN as sticky as ``np.max``, and the
+trapezoid integrals of the outputs, of ``x y`` and of the contour error. Memory is
+independent of the duration. :func:`metrics_from_raw` assembles the
+:class:`~dualaxis.metrics.Metrics`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ...metrics import AxisMetrics, Metrics
+
+__all__ = ["N_RAW", "metrics_finish", "metrics_from_raw", "metrics_init", "metrics_step"]
+
+# Layout of one candidate's row of raw metrics: per axis (offset 0 for x, _AXIS_N for
+# y) the fields below, then the integrals.
+_T_LO, _T_HI, _SETTLE, _RMAX, _PEAK, _PEAK_T, _FINAL = range(7)
+_AXIS_N = 7
+_INT_X, _INT_Y, _INT_XY, _EMAX, _INT_E2, _IAE = range(2 * _AXIS_N, 2 * _AXIS_N + 6)
+N_RAW = 2 * _AXIS_N + 6
+
+# Settings of the metrics pass, as in dualaxis.metrics.step_info's defaults.
+_RISE_LO, _RISE_HI, _BAND = 0.1, 0.9, 0.02
+
+# Rows of the per-axis step-metric state ``ma[axis]``.
+_M_RPREV, _M_LO, _M_HI, _M_LAST, _M_DLAST, _M_DNEXT, _M_TLO, _M_THI, _M_RMAX = range(9)
+# Rows of the accumulator array ``acc``.
+(_SINT_X, _SINT_Y, _SINT_XY, _SEMAX, _SINT_E2, _SIAE, _PKX, _PKX_T, _PKY, _PKY_T, _XP, _YP) = (
+    range(12)
+)
+_N_ACC = 12
+
+_jit = njit(cache=True, fastmath=False, error_model="numpy")
+_inline = njit(cache=True, inline="always", fastmath=False, error_model="numpy")
+
+
+@_jit
+def _crossing(k, level, r0, r1, t0, t1):
+    """Time at which ``r`` reaches ``level`` between samples ``k-1`` and ``k``, linearly
+    interpolated as ``metrics._crossing`` (``t1`` itself at ``k = 0``)."""
+    if k == 0:
+        return t1
+    return t0 + (level - r0) / (r1 - r0) * (t1 - t0)
+
+
+@_jit
+def _settling(t0, t_last, t_next, last, final, d0, d1):
+    """Settling time from the last exit from the band (``metrics.step_info``)."""
+    if last < 0:
+        return t0
+    if last == final:
+        return np.inf
+    frac = (d0 - np.sign(d0) * _BAND) / (d0 - d1)
+    return t_last + frac * (t_next - t_last)
+
+
+@_inline
+def metrics_init(n):
+    """The block's metric state: ``(ma (2, 9, n), acc (12, n))``."""
+    ma = np.zeros((2, 9, n))
+    acc = np.zeros((_N_ACC, n))
+    for a in range(2):
+        for j in range(n):
+            ma[a, _M_LAST, j] = -1.0
+            ma[a, _M_TLO, j] = np.inf
+            ma[a, _M_THI, j] = np.inf
+            ma[a, _M_RMAX, j] = -np.inf
+    for j in range(n):
+        for row in (_PKX, _PKY, _SEMAX):
+            acc[row, j] = -np.inf
+    return ma, acc
+
+
+@_inline
+def metrics_step(ma, acc, k, nk, tk, tkm1, wt, yx, yy, eps, tx, ty, do_x, do_y, n):
+    """Accumulate sample ``k`` (time ``tk``, trapezoid weight ``wt``) of the block."""
+    for a in range(2):
+        if not (do_x if a == 0 else do_y):
+            continue
+        tg = tx if a == 0 else ty
+        ya = yx if a == 0 else yy
+        for j in range(n):
+            # Step metrics on r = y / yfinal as metrics.step_info; state is stored only
+            # when it changes (the branches are rarely taken).
+            r = ya[j] / tg
+            rprev = ma[a, _M_RPREV, j]
+            ma[a, _M_RPREV, j] = r
+            rm = ma[a, _M_RMAX, j]
+            if rm == rm and not (r <= rm):  # from -inf; sticky NaN as np.max
+                ma[a, _M_RMAX, j] = r
+            # First reaching of 10 % / 90 %, interpolated as metrics._crossing.
+            if ma[a, _M_LO, j] == 0.0 and r >= _RISE_LO:
+                ma[a, _M_LO, j] = 1.0
+                ma[a, _M_TLO, j] = _crossing(k, _RISE_LO, rprev, r, tkm1, tk)
+            if ma[a, _M_HI, j] == 0.0 and r >= _RISE_HI:
+                ma[a, _M_HI, j] = 1.0
+                ma[a, _M_THI, j] = _crossing(k, _RISE_HI, rprev, r, tkm1, tk)
+            # Last exit from the band |r - 1| < 2 % (NaN counts as outside).
+            dev = r - 1.0
+            if not (abs(dev) < _BAND):
+                ma[a, _M_LAST, j] = k
+                ma[a, _M_DLAST, j] = dev
+            elif ma[a, _M_LAST, j] == k - 1:
+                ma[a, _M_DNEXT, j] = dev
+    for j in range(n):
+        # Peaks with a sticky NaN, as np.max / np.argmax (the first NaN wins); they
+        # start at -inf.
+        ax, ay, ae = abs(yx[j]), abs(yy[j]), abs(eps[j])
+        pk = acc[_PKX, j]
+        if pk == pk and not (ax <= pk):
+            acc[_PKX, j] = ax
+            acc[_PKX_T, j] = tk
+        pk = acc[_PKY, j]
+        if pk == pk and not (ay <= pk):
+            acc[_PKY, j] = ay
+            acc[_PKY_T, j] = tk
+        em = acc[_SEMAX, j]
+        if em == em and not (ae <= em):
+            acc[_SEMAX, j] = ae
+    for j in range(n):
+        x, y, e = yx[j], yy[j], eps[j]
+        # Trapezoid rule as a weighted sum, sum_k w_k f_k (vectorises).
+        acc[_SINT_X, j] += wt * x
+        acc[_SINT_Y, j] += wt * y
+        acc[_SINT_XY, j] += wt * (x * y)
+        acc[_SINT_E2, j] += wt * (e * e)
+        acc[_SIAE, j] += wt * abs(e)
+    if k == nk - 1:
+        for j in range(n):
+            acc[_XP, j] = yx[j]
+            acc[_YP, j] = yy[j]
+
+
+@_inline
+def metrics_finish(ma, acc, t, i0, n, raw):
+    """Write the block's raw metrics into ``raw[i0 : i0 + n]``."""
+    nk = t.size
+    for j in range(n):
+        i = i0 + j
+        for a in range(2):
+            o = a * _AXIS_N
+            raw[i, o + _T_LO] = ma[a, _M_TLO, j]
+            raw[i, o + _T_HI] = ma[a, _M_THI, j]
+            raw[i, o + _RMAX] = ma[a, _M_RMAX, j]
+            last = int(ma[a, _M_LAST, j])
+            nxt = min(last + 1, nk - 1)
+            raw[i, o + _SETTLE] = _settling(
+                t[0], t[max(last, 0)], t[nxt], last, nk - 1, ma[a, _M_DLAST, j], ma[a, _M_DNEXT, j]
+            )
+        raw[i, _PEAK] = acc[_PKX, j]
+        raw[i, _PEAK_T] = acc[_PKX_T, j]
+        raw[i, _AXIS_N + _PEAK] = acc[_PKY, j]
+        raw[i, _AXIS_N + _PEAK_T] = acc[_PKY_T, j]
+        raw[i, _FINAL] = acc[_XP, j]
+        raw[i, _AXIS_N + _FINAL] = acc[_YP, j]
+        raw[i, _INT_X] = acc[_SINT_X, j]
+        raw[i, _INT_Y] = acc[_SINT_Y, j]
+        raw[i, _INT_XY] = acc[_SINT_XY, j]
+        raw[i, _EMAX] = acc[_SEMAX, j]
+        raw[i, _INT_E2] = acc[_SINT_E2, j]
+        raw[i, _IAE] = acc[_SIAE, j]
+
+
+def metrics_from_raw(raw: np.ndarray, t: np.ndarray, targets: tuple[float, float]) -> Metrics:
+    """Assemble :class:`~dualaxis.metrics.Metrics` from the kernel's raw accumulators."""
+    tf = t[-1] - t[0]
+    nb = raw.shape[0]
+    axes = []
+    for o, tgt in ((0, targets[0]), (_AXIS_N, targets[1])):
+        commanded = tgt != 0.0
+        if commanded:
+            t_hi = raw[:, o + _T_HI]
+            reached = np.isfinite(t_hi)
+            rise = np.full(nb, np.inf)
+            rise[reached] = t_hi[reached] - raw[reached, o + _T_LO]
+            settle = raw[:, o + _SETTLE].copy()
+            overshoot = 100.0 * np.maximum(0.0, raw[:, o + _RMAX] - 1.0)
+        else:
+            rise, settle, overshoot = (np.full(nb, np.nan) for _ in range(3))
+        axes.append(
+            AxisMetrics(
+                rise_time=rise,
+                settling_time=settle,
+                overshoot=overshoot,
+                steady_state_error=np.abs(tgt - raw[:, o + _FINAL]),
+                peak=raw[:, o + _PEAK].copy(),
+                peak_time=raw[:, o + _PEAK_T].copy(),
+                commanded=np.full(nb, commanded),
+            )
+        )
+    return Metrics(
+        x=axes[0],
+        y=axes[1],
+        cross_covariance=raw[:, _INT_XY] / tf - raw[:, _INT_X] * raw[:, _INT_Y] / tf**2,
+        contour={
+            "max": raw[:, _EMAX].copy(),
+            "rms": np.sqrt(raw[:, _INT_E2] / tf),
+            "iae": raw[:, _IAE].copy(),
+        },
+    )
+
+
+def axis_commanded(target: float) -> bool:
+    """Whether an axis with commanded final position ``target`` (m) gets step metrics."""
+    return target != 0.0 and math.isfinite(target)

@@ -1,0 +1,105 @@
+"""The fixed stages of the compiled loop, each a small function that numba inlines.
+
+A sample of the loop (see :mod:`.loop`) is: reference -> sensor (:func:`measure`) ->
+errors and Eq. 1 (:func:`errors`) -> compensator (the compensator's own compiled update)
+-> axis controllers (:func:`pid_axis`) -> output (series or metrics) -> plant
+(:func:`plant_update`). Every stage works on a *block* of ``n`` candidates: rows of
+block-local arrays, one column per candidate, so that LLVM vectorises the loops over
+``j`` (see ``docs/performance.md``). The laws themselves are shared with the reference
+simulator: :func:`dualaxis.controllers.pid_law`,
+:func:`dualaxis.contour.line_contour_error`.
+
+Functions take and write arrays but are ``inline="always"``: inlined into the loop at
+numba's IR level, they cost no call and no reference counting inside the time loop.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ...contour import line_contour_error
+from ...controllers import pid_law
+
+__all__ = ["errors", "measure", "pid_axis", "plant_update", "record_series"]
+
+_inline = njit(cache=True, inline="always", fastmath=False, error_model="numpy")
+
+
+@_inline
+def measure(s, c, y, n):
+    """Sensor: ``y[j] = C s[:, j]`` (m) for a plant state ``s`` of shape ``(order, n)``."""
+    if s.shape[0] == 2:  # the paper's second-order axes: scalars, no inner loop
+        c0, c1 = c[0], c[1]
+        for j in range(n):
+            y[j] = 0.0 + s[0, j] * c0 + s[1, j] * c1
+    else:
+        for j in range(n):
+            acc = 0.0
+            for q in range(s.shape[0]):
+                acc += s[q, j] * c[q]
+            y[j] = acc
+
+
+@_inline
+def errors(rx, ry, sn, cs, yx, yy, ex, ey, eps, n):
+    """Tracking errors ``e = r - y`` (m) and the Eq. 1 contour error ``eps`` (m)."""
+    for j in range(n):
+        e_x = rx - yx[j]
+        e_y = ry - yy[j]
+        ex[j] = e_x
+        ey[j] = e_y
+        eps[j] = line_contour_error(e_x, e_y, sn, cs)
+
+
+@_inline
+def pid_axis(g, g0, ctrl, h, r, y, ff, d, pst, u, n):
+    """One axis's 2-DOF PID for the block, with the Eq. 3 feed-forward ``ff * d``.
+
+    ``g`` holds the gains (rows ``g0 .. g0+2`` = kp, ki, kd), ``ctrl`` the structure
+    ``(b, c, Tf, limit)``, ``pst`` the state rows (integral, derivative, previous
+    ``c r - y``); writes the commands ``u`` (V).
+    """
+    b, c, tf, lim = ctrl[0], ctrl[1], ctrl[2], ctrl[3]
+    for j in range(n):
+        u[j], pst[0, j], pst[1, j], pst[2, j] = pid_law(
+            g[g0, j], g[g0 + 1, j], g[g0 + 2, j], b, c, tf, h, lim,
+            r, y[j], ff * d[j], pst[0, j], pst[1, j], pst[2, j],
+        )  # fmt: skip
+
+
+@_inline
+def plant_update(a, bv, s, u, tmp, n):
+    """Hold ``u`` over one sample through the ZOH plant: ``s <- A s + B u``."""
+    order = s.shape[0]
+    if order == 2:
+        a00, a01, a10, a11 = a[0, 0], a[0, 1], a[1, 0], a[1, 1]
+        b0, b1 = bv[0], bv[1]
+        for j in range(n):
+            s0, s1 = s[0, j], s[1, j]
+            uj = u[j]
+            s[0, j] = 0.0 + s0 * a00 + s1 * a01 + uj * b0
+            s[1, j] = 0.0 + s0 * a10 + s1 * a11 + uj * b1
+    else:
+        for j in range(n):
+            for r in range(order):
+                acc = 0.0
+                for q in range(order):
+                    acc += s[q, j] * a[r, q]
+                tmp[r] = acc + u[j] * bv[r]
+            for r in range(order):
+                s[r, j] = tmp[r]
+
+
+@_inline
+def record_series(out, i0, k, yx, yy, ex, ey, eps, ux, uy, d, n):
+    """Time-series output: write sample ``k`` of every signal of the block."""
+    for j in range(n):
+        i = i0 + j
+        out[0, i, k] = yx[j]
+        out[1, i, k] = yy[j]
+        out[2, i, k] = ex[j]
+        out[3, i, k] = ey[j]
+        out[4, i, k] = eps[j]
+        out[5, i, k] = ux[j]
+        out[6, i, k] = uy[j]
+        out[7, i, k] = d[j]

@@ -1,0 +1,150 @@
+"""The numpy reference simulator of the dual-axis loop: clear, batched, the specification.
+
+One call simulates ``B`` candidates (rows of a parameter population) on the same
+plants and scenario. At each sample ``k``: measure ``y[k] = C x[k]``, form the tracking
+errors and the contour error (Eq. 1 with ``theta[k]``), run the compensator and the two
+2-DOF PIDs, add ``+C_x d`` / ``-C_y d`` (Eq. 3), saturate, and hold ``u[k]`` over
+``[t_k, t_{k+1})`` through the exact ZOH plant. There is no computation delay.
+
+:func:`simulate_reference` is written for clarity and is what the compiled kernel
+(:mod:`dualaxis.simulation.kernel`) is tested against; both follow exactly this update
+order and share the laws' sources (:func:`dualaxis.controllers.pid_law`,
+:func:`dualaxis.contour.line_contour_error`, each compensator's own update).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..contour import line_contour_error
+from ..controllers import PIDStructure, pid_law
+from ..errors import DesignError
+from ..scenarios import Reference
+from ..system import DualAxisSystem
+from .result import SimulationResult
+
+__all__ = ["check_schedule", "simulate_reference"]
+
+
+class _PID:
+    """Batched state of one discrete 2-DOF PID (see :func:`dualaxis.controllers.pid_law`)."""
+
+    def __init__(self, gains: np.ndarray, structure: PIDStructure, h: float):
+        self.kp, self.ki, self.kd = (gains[:, i].copy() for i in range(3))
+        self.b, self.c = structure.weights
+        self.tf = structure.filter_time
+        self.h = h
+        self.limit = math.inf if structure.output_limit is None else structure.output_limit
+        nb = gains.shape[0]
+        self.integral = np.zeros(nb)  # h * sum(e): the integral of e, s*m
+        self.deriv = np.zeros(nb)  # filtered derivative of v = c r - y, m/s
+        self.v_prev = np.zeros(nb)
+
+    def step(self, r: float, y: np.ndarray, feedforward: np.ndarray) -> np.ndarray:
+        u, self.integral, self.deriv, self.v_prev = pid_law(
+            self.kp, self.ki, self.kd, self.b, self.c, self.tf, self.h, self.limit,
+            r, y, feedforward, self.integral, self.deriv, self.v_prev,
+        )  # fmt: skip
+        return u
+
+
+def check_schedule(scheduled_gains: Any, nk: int) -> np.ndarray | None:
+    """Validate per-sample gains: ``(nk, 6)``, finite, non-negative; ``None`` passes."""
+    if scheduled_gains is None:
+        return None
+    sched = np.asarray(scheduled_gains, dtype=float)
+    if sched.shape != (nk, 6) or not np.all(np.isfinite(sched)) or np.any(sched < 0):
+        raise DesignError(
+            f"scheduled_gains must be finite, non-negative and of shape ({nk}, 6), "
+            f"got {sched.shape}"
+        )
+    return sched
+
+
+def simulate_reference(
+    system: DualAxisSystem,
+    params: Any,
+    scenario: Any,
+    *,
+    scheduled_gains: np.ndarray | None = None,
+) -> SimulationResult:
+    """Simulate ``B`` candidates of ``system`` on ``scenario`` with numpy.
+
+    Parameters
+    ----------
+    system
+        Plants, sample time, PID structures and compensator structure.
+    params
+        ``(P,)`` or ``(B, P)`` parameter vectors (see :mod:`dualaxis.system`).
+    scenario
+        A :class:`~dualaxis.scenarios.StepScenario`, a
+        :class:`~dualaxis.scenarios.TrajectoryScenario`, or an already sampled
+        :class:`~dualaxis.scenarios.Reference` on the system's sample grid.
+    scheduled_gains
+        Optional ``(K+1, 6)`` PID gains ``[kp_x, ki_x, kd_x, kp_y, ki_y, kd_y]`` per sample
+        (gain scheduling by the tangent angle, see :class:`dualaxis.tuning.GainSchedule`).
+        They replace the first six columns of ``params`` at every step, for every
+        candidate. The integral term stays in position form ``ki[k] I[k]``, so a gain
+        change moves the command at once; schedules interpolate smoothly in angle, which
+        keeps that small.
+
+    Returns
+    -------
+    SimulationResult
+        Full time series with a leading candidate dimension.
+    """
+    h = system.sample_time
+    gx, gy, pc = system.split(params)
+    ref = scenario if isinstance(scenario, Reference) else scenario.sample(h)
+    nb, nk = gx.shape[0], ref.t.size
+    sched = check_schedule(scheduled_gains, nk)
+    px, py = system.discrete_x, system.discrete_y
+    pid_x = _PID(gx, system.controller_x, h)
+    pid_y = _PID(gy, system.controller_y, h)
+    comp = system.compensator
+    comp_state = comp.reference_init(pc, h)
+
+    sx = np.zeros((nb, px.order))
+    sy = np.zeros((nb, py.order))
+    out = {n: np.empty((nb, nk)) for n in ("x", "y", "e_x", "e_y", "eps", "u_x", "u_y", "d")}
+    sin_t, cos_t = np.sin(ref.theta), np.cos(ref.theta)
+    for k in range(nk):
+        if sched is not None:
+            pid_x.kp, pid_x.ki, pid_x.kd = sched[k, 0], sched[k, 1], sched[k, 2]
+            pid_y.kp, pid_y.ki, pid_y.kd = sched[k, 3], sched[k, 4], sched[k, 5]
+        yx = sx @ px.C
+        yy = sy @ py.C
+        ex = ref.x[k] - yx
+        ey = ref.y[k] - yy
+        eps = line_contour_error(ex, ey, sin_t[k], cos_t[k])
+        d = comp.reference_step(comp_state, pc, eps)
+        ux = pid_x.step(ref.x[k], yx, sin_t[k] * d)
+        uy = pid_y.step(ref.y[k], yy, -cos_t[k] * d)
+        for name, val in (
+            ("x", yx),
+            ("y", yy),
+            ("e_x", ex),
+            ("e_y", ey),
+            ("eps", eps),
+            ("u_x", ux),
+            ("u_y", uy),
+            ("d", d),
+        ):
+            out[name][:, k] = val
+        sx = sx @ px.A.T + ux[:, None] * px.B
+        sy = sy @ py.A.T + uy[:, None] * py.B
+    return SimulationResult(
+        t=ref.t,
+        reference=ref,
+        x=out["x"],
+        y=out["y"],
+        e_x=out["e_x"],
+        e_y=out["e_y"],
+        contour_error=out["eps"],
+        u_x=out["u_x"],
+        u_y=out["u_y"],
+        d=out["d"],
+    )
