@@ -27,7 +27,7 @@ from .figures import (
     step_response_figure,
 )
 from .jsonio import dumps
-from .kernel import run as simulate_run
+from .simulation import simulate as simulate_run
 
 if TYPE_CHECKING:
     from .tuning import AngleResult
