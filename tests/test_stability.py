@@ -33,7 +33,6 @@ from dualaxis.stability import (
     certify,
     hinf_norm,
     loop_stability,
-    neural_linearisation,
     nominal_stable,
 )
 from dualaxis.system import DualAxisSystem
@@ -658,7 +657,7 @@ def test_neural_coupled_stability_is_the_linearised_loop():
     comp = NeuralCompensator(derivative_filter=n)
     rng = np.random.default_rng(5)
     pc = rng.normal(0, 1, (40, 10))
-    k = neural_linearisation(comp, pc)
+    k = comp.slopes_at_origin(pc)
     dv = 1e-7
     fd = np.column_stack(
         [
@@ -682,7 +681,7 @@ def test_neural_coupled_stability_is_the_linearised_loop():
     pcs = pc.copy()
     pcs[:, 6:9] *= scale
     pn = np.hstack([g, pcs])
-    kk = neural_linearisation(comp, pn[:, 6:])
+    kk = comp.slopes_at_origin(pn[:, 6:])
     pp = np.hstack([g, kk[:, :1], np.zeros((40, 1)), kk[:, 1:]])
     a = certify(sys_n, pn, 0.4).coupled_stable
     b = certify(sys_p, pp, 0.4).coupled_stable

@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import DesignError
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
-    from ..stability.loops import AxisLoop
+    from ..stability.coupling import LoopContext
 
 __all__ = ["CompiledStage", "Compensator", "check_filter"]
 
@@ -81,6 +81,10 @@ class Compensator:
     linear: ClassVar[bool] = True
     #: Whether the compensator can act at all (``False`` only for "no compensator").
     active: ClassVar[bool] = True
+    #: Whether ``certify(..., paper_only=True)`` may screen with coarse lower bounds of
+    #: the axis norms and refine only the candidates they cannot reject (a speed policy;
+    #: rejected candidates then report those lower bounds).
+    screens_with_lower_bounds: ClassVar[bool] = False
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -181,22 +185,20 @@ class Compensator:
         sample_time: float,
         min_decay: float,
     ) -> np.ndarray:
-        """``gamma_eps``: a bound on the gain from ``eps`` to ``d`` (V/m), ``(B,)``."""
+        """``gamma_eps``: a bound on the L2 gain from ``eps`` to ``d`` (V/m), ``(B,)``;
+        ``linear_map`` is what :meth:`linear_map` returned."""
         return np.zeros(self.check_params(params).shape[0])
 
-    def loop_gain(
-        self,
-        params: np.ndarray,
-        loops: tuple[AxisLoop, AxisLoop],
-        nominal: np.ndarray,
-        poles: tuple[np.ndarray, np.ndarray],
-        weights: tuple[float, float],
-        gamma_eps: np.ndarray,
-        norms: tuple[np.ndarray, np.ndarray],
-        domain: str,
-    ) -> np.ndarray | None:
-        """A bound on the gain around the coupling loop at a *constant* angle, or
-        ``None`` to let the certificate use the exact H-infinity norm of the coupled
-        loop (valid for linear compensators). ``weights`` are ``(sin^2, cos^2)``,
-        ``norms`` the axes' ``||H||_inf``."""
-        return None
+    def loop_gain(self, params: np.ndarray, context: LoopContext) -> np.ndarray:
+        """A bound on the gain around the coupling loop at a *constant* angle, ``(B,)``.
+
+        Default: for a linear compensator the exact ``||C_c M||_inf``
+        (:func:`~dualaxis.stability.coupling.exact_loop_gain`); otherwise the bound
+        ``gamma_eps (sin^2 ||H_x|| + cos^2 ||H_y||)``, valid for any ``gamma_eps``."""
+        from ..stability.coupling import exact_loop_gain
+        from ..stability.small_gain import safe_mul
+
+        if self.linear:
+            return exact_loop_gain(context)
+        (sx2, sy2), (hx, hy) = context.weights, context.norms
+        return safe_mul(context.gamma_eps, sx2, hx) + safe_mul(context.gamma_eps, sy2, hy)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -27,6 +27,9 @@ from ..errors import DesignError
 from .base import CompiledStage, Compensator, check_filter
 from .fast_tanh import fast_tanh
 from .registry import register
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from ..stability.coupling import LoopContext
 
 __all__ = ["NeuralCompensator"]
 
@@ -103,6 +106,7 @@ class NeuralCompensator(Compensator):
     derivative_filter: float = 100.0
     kind = "neural"
     linear = False
+    screens_with_lower_bounds = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.hidden, int) or isinstance(self.hidden, bool) or self.hidden < 1:
@@ -242,3 +246,45 @@ class NeuralCompensator(Compensator):
         w1, w2, b = self.unpack(params)
         slope = self.slope * (1.0 - np.tanh(0.5 * self.beta * b) ** 2)
         return np.einsum("bh,bhi->bi", w2 * slope[:, None], w1)
+
+    def linear_map(
+        self, params: np.ndarray, domain: str, sample_time: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The linearisation at the origin, ``k1 + k2 D`` over ``D``'s denominator."""
+        from ..stability.coupling import derivative_polynomials
+        from ..stability.polynomials import polyadd
+
+        k = self.slopes_at_origin(params)
+        dn, dd = derivative_polynomials(self.filter_time, domain, sample_time)
+        num = polyadd(k[:, 0:1] * dd, k[:, 1:2] * dn)
+        return num, np.broadcast_to(dd, (k.shape[0], dd.shape[1])).copy()
+
+    def eps_gain(
+        self,
+        params: np.ndarray,
+        linear_map: tuple[np.ndarray, np.ndarray],
+        domain: str,
+        sample_time: float,
+        min_decay: float,
+    ) -> np.ndarray:
+        """``gamma_c`` through the input ``(eps, D eps)``, minimised over an input scaling
+        (:func:`~dualaxis.stability.coupling.scaled_input_gain`)."""
+        from ..stability.coupling import derivative_peak, scaled_input_gain
+
+        peak = derivative_peak(self.filter_time, domain, sample_time)
+        return scaled_input_gain(self.gain_bound, params, peak)
+
+    def loop_gain(self, params: np.ndarray, context: LoopContext) -> np.ndarray:
+        """The smaller of two valid bounds: the frequency-wise one through ``[1; D] M`` at
+        the plain input scaling, ``gamma_c sup_w |M| sqrt(1 + |D|^2)``, and
+        ``gamma_eps (sin^2 ||H_x|| + cos^2 ||H_y||)`` through the scaling-optimised
+        ``gamma_eps``."""
+        from ..stability.coupling import loop_peak_through_derivative
+        from ..stability.small_gain import safe_mul
+
+        peak = loop_peak_through_derivative(context, self.filter_time)
+        (sx2, sy2), (hx, hy) = context.weights, context.norms
+        return np.minimum(
+            safe_mul(context.gamma_c, peak),
+            safe_mul(context.gamma_eps, sx2, hx) + safe_mul(context.gamma_eps, sy2, hy),
+        )

@@ -122,9 +122,17 @@ class PIDCompensator(Compensator):
             self.check_params(params), self.derivative_filter, domain, sample_time
         )
 
-    def eps_gain(self, params, linear_map, domain, sample_time, min_decay) -> np.ndarray:
-        from ..stability.hinf import hinf_search
+    def eps_gain(
+        self,
+        params: np.ndarray,
+        linear_map: tuple[np.ndarray, np.ndarray],
+        domain: str,
+        sample_time: float,
+        min_decay: float,
+    ) -> np.ndarray:
+        """``||C_c||_inf`` of ``eps -> d`` (V/m): infinite with integral action."""
+        from ..stability.hinf import hinf_in_variable
 
         num, den = linear_map
         variable = "w" if domain == "discrete" else "s"
-        return hinf_search(num, den, variable, sample_time, min_decay)[0]
+        return hinf_in_variable(num, den, variable, sample_time, min_decay)[0]

@@ -21,8 +21,9 @@ Modules, in dependency order
     H-infinity norms of rational functions (:func:`hinf_norm`, compiled magnitude).
 ``small_gain``
     Angle weights, the paper's conditions ``g1..g3``, ``0 * inf = 0`` products.
-``compensator_terms``
-    Everything in the certificate that depends on the compensator kind.
+``coupling``
+    What the certificate hands a compensator for its own terms, and their building
+    blocks (the compensators declare the terms: :mod:`dualaxis.compensators`).
 ``certificate``
     :class:`Certificate` and :func:`certify`; see ``docs/stability.md``.
 """
@@ -30,7 +31,6 @@ Modules, in dependency order
 from __future__ import annotations
 
 from .certificate import Certificate, certify
-from .compensator_terms import neural_linearisation
 from .domains import DOMAINS
 from .domains import MIN_DECAY as MIN_DECAY  # public module constant, never in __all__
 from .hinf import hinf_norm, rational_magnitude, rational_magnitude_numpy
@@ -48,7 +48,6 @@ __all__ = [
     "certify",
     "hinf_norm",
     "loop_stability",
-    "neural_linearisation",
     "nominal_stability",
     "nominal_stable",
     "polynomial_roots",

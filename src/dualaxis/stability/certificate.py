@@ -2,8 +2,8 @@
 
 :func:`certify` combines the nominal stability of the two PID axis loops
 (:mod:`~dualaxis.stability.nominal`), their H-infinity norms (:mod:`~dualaxis.stability.hinf`)
-and the compensator's gain bounds (:mod:`~dualaxis.stability.compensator_terms`, the only
-place that depends on the compensator kind) into the paper's conditions ``g1, g2, g3``
+and the compensator's own terms (its ``gain_bound``, ``linear_map``, ``eps_gain`` and
+``loop_gain`` methods; :mod:`~dualaxis.stability.coupling`) into the paper's conditions ``g1, g2, g3``
 (:mod:`~dualaxis.stability.small_gain`), the direct loop gain and the stability of the
 coupled loop. See ``docs/stability.md``.
 """
@@ -16,14 +16,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..system import DualAxisSystem
-from .compensator_terms import (
-    constant_angle_loop_gain,
-    error_gain_bound,
-    is_uncoupled,
-    linear_compensator,
-    screens_with_lower_bounds,
-    static_gain_bound,
-)
+from .coupling import LoopContext
 from .domains import MIN_DECAY, check_domain
 from .hinf import hinf_in_variable
 from .loops import axis_loops, coupled_polynomials
@@ -146,7 +139,7 @@ def certify(
           ``z = 1`` (``s = 0``) where the compensator's integrator cancels against the zero
           of ``M`` (both axes integrating) is removed: it is a neutral mode of the integrator
           states, invisible from the references to the errors. For ``neural`` it is the loop
-          linearised at the origin (:func:`neural_linearisation`), a local statement only;
+          linearised at the origin (:meth:`NeuralCompensator.slopes_at_origin`), a local statement only;
           for ``none`` it equals ``nominal_stable``.
 
         For an *array* of angles the bounds are the sound ones for a time-varying angle:
@@ -171,13 +164,13 @@ def certify(
     nominal = stx & sty
     var = lx.variable
 
-    # What depends on the compensator kind comes from compensator_terms.
+    # What depends on the compensator kind comes from the compensator itself.
     pc = p[:, 6:]
-    gamma_c = static_gain_bound(comp, pc)
-    ncc, dcc = linear_compensator(system, pc, domain)
-    gamma_eps = error_gain_bound(comp, pc, ncc, dcc, var, domain, h, min_decay)
+    gamma_c = comp.gain_bound(pc) if comp.n_params else np.zeros(nb)
+    ncc, dcc = comp.linear_map(pc, domain, h)
+    gamma_eps = comp.eps_gain(pc, (ncc, dcc), domain, h, min_decay)
 
-    if paper_only and screens_with_lower_bounds(comp):
+    if paper_only and comp.screens_with_lower_bounds:
         # Screening: a coarse sweep gives lower bounds of the norms, hence of g1-g3 (each
         # increases with ||H_x||, ||H_y||); refine only the candidates they cannot reject.
         # A rejected candidate reports these lower bounds (all >= 1 where it matters).
@@ -198,34 +191,29 @@ def certify(
 
     g1, g2, g3 = paper_conditions(gamma_eps, sx2, sy2, cross, hx, hy)
 
-    if is_uncoupled(comp):
+    if not comp.active:
         loop_gain = np.zeros(nb)
     elif paper_only:
         loop_gain = np.full(nb, np.nan)
     elif not constant:
         loop_gain = safe_mul(gamma_eps, sx2, hx) + safe_mul(gamma_eps, sy2, hy)
     else:
-        loop_gain = constant_angle_loop_gain(
-            comp,
-            lx,
-            ly,
-            nominal,
-            sumx[1],
-            sumy[1],
-            ncc,
-            dcc,
-            gamma_c,
-            gamma_eps,
-            hx,
-            hy,
-            sx2,
-            sy2,
-            domain,
-            min_decay,
+        context = LoopContext(
+            loops=(lx, ly),
+            nominal=nominal,
+            poles=(sumx[1], sumy[1]),
+            weights=(sx2, sy2),
+            gamma_c=gamma_c,
+            gamma_eps=gamma_eps,
+            norms=(hx, hy),
+            linear_map=(ncc, dcc),
+            domain=domain,
+            min_decay=min_decay,
         )
+        loop_gain = comp.loop_gain(pc, context)
 
     coupled = nominal.copy()
-    if not is_uncoupled(comp) and not paper_only:
+    if comp.active and not paper_only:
         # The coupled loop can be stable even when an axis alone is not.
         coupled[:] = True
         angles = [sx2] if constant else frozen_angles(theta, sx2)

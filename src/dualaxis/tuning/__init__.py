@@ -14,7 +14,7 @@ One concern per module:
 
 from __future__ import annotations
 
-from .bounds import CCC_BOUNDS, NEURAL_BOUNDS, PID_BOUNDS, default_bounds
+from .bounds import PID_BOUNDS, default_bounds
 from .problem import TuningProblem, initial_population
 from .result import TuneResult, package_versions
 from .schedule import AngleResult, GainSchedule, parse_angles, tune_schedule
@@ -27,12 +27,10 @@ from .tune import (
 )
 
 __all__ = [
-    "CCC_BOUNDS",
     "CMAES_COMPENSATOR_STD",
     "CMAES_EVALUATIONS",
     "CMAES_RESTARTS",
     "CMAES_WARM_SIGMA",
-    "NEURAL_BOUNDS",
     "PID_BOUNDS",
     "AngleResult",
     "GainSchedule",
