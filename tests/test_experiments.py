@@ -132,7 +132,7 @@ def test_case4_only_ipd_meets_the_spec_as_python_control_says():
         ours = next(r for r in fine if r["form"] == form and r["axis"] == "phi")
         assert ours["overshoot"] == pytest.approx(info["Overshoot"], rel=0.05, abs=0.05)
         assert ours["met"] == (info["Overshoot"] < 5.0 and info["RiseTime"] < 1.5)
-    assert case4._forms_met(rows, s.fine_sample_time) == ["i-pd"]
+    assert case4.forms_met(rows, s.fine_sample_time) == ["i-pd"]
 
 
 def test_fixed_gain_bounds_pin_the_pid_gains():
@@ -177,9 +177,9 @@ def test_one_axis_reference_holds_one_axis():
 
 def test_feed_interpolation():
     # 13 um between 10 (at 1 mm/s) and 20 (at 2 mm/s), log-log: 2^(log(1.3)/log(2)) = 1.3
-    assert case3._feed_at([1e-3, 2e-3], [10e-6, 20e-6], 13e-6) == pytest.approx(1.3e-3)
-    assert math.isinf(case3._feed_at([1e-3, 2e-3], [1e-6, 2e-6], 13e-6))
-    assert case3._feed_at([1e-3, 2e-3], [20e-6, 40e-6], 13e-6) is None
+    assert case3.feed_at([1e-3, 2e-3], [10e-6, 20e-6], 13e-6) == pytest.approx(1.3e-3)
+    assert math.isinf(case3.feed_at([1e-3, 2e-3], [1e-6, 2e-6], 13e-6))
+    assert case3.feed_at([1e-3, 2e-3], [20e-6, 40e-6], 13e-6) is None
 
 
 def test_settings_validation_names_the_field():

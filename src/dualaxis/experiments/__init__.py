@@ -16,15 +16,19 @@ The building blocks work on other plants or settings too, for example
 ``case1.check_printed_table1(settings, forms=("pi-d",))``,
 ``case3.track(system, params, reference, schedule, path)`` or
 ``case4.tune_compensator(settings, system, seed)``.
+
+Each case is a package: ``measure`` (simulations and tuning runs producing numbers),
+``claims`` (the paper's claims and the rules for their verdicts) and ``present`` (the
+report's tables, text and figures); its ``reproduce_caseN`` runs the three in turn.
 """
 
 from __future__ import annotations
 
 from . import case1, case2, case3, case4, paper
-from .case1 import run_case1
-from .case2 import run_case2
-from .case3 import run_case3
-from .case4 import run_case4
+from .case1 import reproduce_case1
+from .case2 import reproduce_case2
+from .case3 import reproduce_case3
+from .case4 import reproduce_case4
 from .common import VERDICTS, CaseResult, Claim, FigureItem, Settings, Table
 from .reproduce import Reproduction, reproduce
 
@@ -42,8 +46,8 @@ __all__ = [
     "case4",
     "paper",
     "reproduce",
-    "run_case1",
-    "run_case2",
-    "run_case3",
-    "run_case4",
+    "reproduce_case1",
+    "reproduce_case2",
+    "reproduce_case3",
+    "reproduce_case4",
 ]

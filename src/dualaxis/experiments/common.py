@@ -1,6 +1,6 @@
 """Shared pieces of the reproduction: settings, claims and verdicts, tables, case results.
 
-An experiment is a small function ``run_caseN(settings, progress=...) -> CaseResult``;
+An experiment is a small function ``reproduce_caseN(settings, progress=...) -> CaseResult``;
 its result carries markdown text, tables (written as CSV), figures (matplotlib
 ``Figure`` objects, drawn without pyplot) and the claims it tested. Nothing here
 writes files; :mod:`dualaxis.report` does.
@@ -15,8 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from ..contour import Path
 from ..errors import DesignError
 from ..fitness import Fitness
+from ..scenarios import TrajectoryScenario
 from .paper import TABLE1_ANGLES
 
 __all__ = [
@@ -394,8 +396,11 @@ def jsonable(o):
     return o
 
 
-def angle_label(a: float) -> str:
-    return f"{a:g}°"
+def path_of(scenario: TrajectoryScenario) -> Path:
+    """The geometric path of a trajectory scenario, which the true contour error needs."""
+    if scenario.path is None:
+        raise DesignError(f"scenario {scenario.name!r} has no path for the true contour error")
+    return scenario.path
 
 
 def tune_with_progress(

@@ -9,10 +9,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .case1 import run_case1, tune_table1
-from .case2 import run_case2, tune_case2
-from .case3 import run_case3
-from .case4 import run_case4
+from .case1 import reproduce_case1, tune_table1
+from .case2 import reproduce_case2, tune_case2
+from .case3 import reproduce_case3
+from .case4 import reproduce_case4
 from .common import VERDICTS, CaseResult, Claim, Progress, Settings, _no_progress, jsonable
 
 __all__ = ["Reproduction", "reproduce"]
@@ -84,7 +84,7 @@ def reproduce(settings: Settings | None = None, progress: Progress = _no_progres
     t0 = time.perf_counter()
     with np.errstate(all="ignore"):
         sched, results = tune_table1(s, progress)
-        case1 = run_case1(s, progress, tuned=(sched, results))
+        case1 = reproduce_case1(s, progress, tuned=(sched, results))
         angles = [float(a) for a in sched.angles_deg]
         i = angles.index(float(s.case2_angle))
         g = np.asarray(sched.gains)[i]
@@ -94,11 +94,11 @@ def reproduce(settings: Settings | None = None, progress: Progress = _no_progres
             r2_alt = tune_case2(
                 s, progress, fitness=s.alt_fitness, label=" (project fitness)", warm_start=g
             )
-        case2 = run_case2(s, progress, case1_gains=g, tuned=r2, tuned_alt=r2_alt)
+        case2 = reproduce_case2(s, progress, case1_gains=g, tuned=r2, tuned_alt=r2_alt)
         commanded = np.array(
             [[r["axes"]["x"]["commanded"], r["axes"]["y"]["commanded"]] for r in results], bool
         )
-        case3 = run_case3(
+        case3 = reproduce_case3(
             s,
             progress,
             schedule=sched,
@@ -107,7 +107,7 @@ def reproduce(settings: Settings | None = None, progress: Progress = _no_progres
             neural_params=r2.params,
             alt=None if r2_alt is None else (r2_alt.problem.system, r2_alt.params),
         )
-        case4 = run_case4(s, progress)
+        case4 = reproduce_case4(s, progress)
     return Reproduction(
         settings=s,
         cases=[case1, case2, case3, case4],
