@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from dualaxis.errors import DesignError
-from dualaxis.jsonio import dumps
+from dualaxis.io.jsonio import dumps
 from dualaxis.tuning import TuneResult, TuningProblem, package_versions, tune
 
 #: Configuration name -> (compensator, warm start from the tuned ``none`` design).

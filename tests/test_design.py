@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 
 from dualaxis.compensators import NeuralCompensator, PIDCompensator
-from dualaxis.design import (
+from dualaxis.errors import DesignError
+from dualaxis.io.design import (
     arc_scenario,
     design_to_dict,
     load_design,
     parse_design,
     save_design,
 )
-from dualaxis.errors import DesignError
 
 BASE = """
 platform = "paper-xy"

@@ -5,9 +5,9 @@ import control as ct
 import numpy as np
 import pytest
 
-from dualaxis.design import load_design, save_design
 from dualaxis.errors import DesignError
 from dualaxis.fitness import Fitness
+from dualaxis.io.design import load_design, save_design
 from dualaxis.tuning import (
     GainSchedule,
     TuningProblem,

@@ -15,8 +15,8 @@ from rich.console import Console
 from rich.table import Table
 
 from .errors import DesignError
-from .jsonio import dumps
-from .jsonio import to_jsonable as _clean
+from .io.jsonio import dumps
+from .io.jsonio import to_jsonable as _clean
 
 app = typer.Typer(
     add_completion=False,
@@ -137,8 +137,8 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object ins
 def evaluate(design: DesignArg, json_out: JsonOpt = False) -> None:
     """Simulate a design on its scenario and report axis metrics, contour error and the
     stability certificate."""
-    from .design import load_design
     from .evaluation import evaluate_design
+    from .io.design import load_design
 
     try:
         res = evaluate_design(load_design(design))
@@ -156,8 +156,8 @@ def evaluate(design: DesignArg, json_out: JsonOpt = False) -> None:
 def certify(design: DesignArg, json_out: JsonOpt = False) -> None:
     """Report the stability certificate alone (nominal stability, ‖H‖∞, γ_c, g1–g3,
     loop gain)."""
-    from .design import load_design
     from .evaluation import certify_design
+    from .io.design import load_design
 
     try:
         st = certify_design(load_design(design))
@@ -184,7 +184,7 @@ OptDesign = Annotated[
 
 def _tuning_problem(design: Path | None, angle, compensator, form, fitness, sample_time):
     from .compensators import make_compensator
-    from .design import load_design
+    from .io.design import load_design
     from .scenarios import StepScenario
     from .tuning import TuningProblem, default_bounds
 
@@ -236,7 +236,7 @@ def _progress_callback(progress, task, total, by_evaluations=False):
 
 
 def _print_comparison(results: dict) -> None:
-    from .runs import comparison_rows
+    from .io.runs import comparison_rows
 
     t = Table(title="Tuned designs compared (same step, same seed)")
     t.add_column("")
@@ -314,7 +314,8 @@ def tune(
     """Tune PID gains (and compensator parameters) on a step along the line at θ."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from .runs import check_output_dir, write_tune_run
+    from .io.atomic import check_output_dir
+    from .io.runs import write_tune_run
     from .tuning import CMAES_EVALUATIONS
     from .tuning import tune as run_tune
 
@@ -443,7 +444,8 @@ def schedule(
     """Tune every angle and write the gain schedule (the paper's Table 1)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from .runs import check_output_dir, write_schedule_run
+    from .io.atomic import check_output_dir
+    from .io.runs import write_schedule_run
     from .tuning import parse_angles, tune_schedule
 
     try:
@@ -518,8 +520,8 @@ def reproduce(
 
     from .experiments import Settings
     from .experiments import reproduce as run_reproduction
+    from .io.atomic import check_output_dir
     from .report import write_report
-    from .runs import check_output_dir
 
     try:
         check_output_dir(out, "summary.json")

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .design import Design
 from .errors import DesignError
+from .io.design import Design
 from .metrics import contour_stats
 from .metrics import evaluate as evaluate_metrics
 from .scenarios import StepScenario

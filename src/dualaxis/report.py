@@ -11,8 +11,9 @@ Layout of the output directory::
     tables/<name>.csv
 
 Everything is first written to a temporary directory next to the target, which then
-replaces the target in one rename: a failure never leaves a half-written report, and a
-previous report in the target is only replaced once the new one is complete.
+replaces the target in one rename (:func:`dualaxis.io.atomic.staged_directory`): a
+failure never leaves a half-written report, and a previous report in the target is only
+replaced once the new one is complete.
 """
 
 from __future__ import annotations
@@ -22,14 +23,13 @@ import html
 import io
 import json
 import math
-import os
 import re
-import shutil
-import tempfile
 from pathlib import Path
 
 from .experiments.common import VERDICTS, Claim, fmt
 from .experiments.reproduce import PAPER, Reproduction
+from .io.atomic import staged_directory
+from .io.jsonio import dumps
 
 __all__ = ["render_html", "render_markdown", "write_report"]
 
@@ -237,12 +237,6 @@ def render_html(rep: Reproduction, pngs: dict[str, bytes] | None = None) -> str:
 # --------------------------------------------------------------------------- files
 
 
-def _umask() -> int:
-    old = os.umask(0)
-    os.umask(old)
-    return old
-
-
 def write_report(rep: Reproduction, out_dir) -> list[Path]:
     """Write the report into ``out_dir`` atomically; returns the written files (final paths).
 
@@ -250,17 +244,11 @@ def write_report(rep: Reproduction, out_dir) -> list[Path]:
     ``summary.json``), which is replaced. Any other non-empty directory is refused with a
     :class:`DesignError` rather than overwritten.
     """
-    from .runs import check_output_dir
-
     out = Path(out_dir)
-    parent = check_output_dir(out, "summary.json")
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
-    try:
-        os.chmod(tmp, 0o777 & ~_umask())
+    files = []
+    with staged_directory(out, "summary.json") as tmp:
         (tmp / "figures").mkdir()
         (tmp / "tables").mkdir()
-        files = []
         pngs = {}
         for case in rep.cases:
             for f in case.figures:
@@ -273,20 +261,7 @@ def write_report(rep: Reproduction, out_dir) -> list[Path]:
         (tmp / "report.md").write_text(render_markdown(rep), encoding="utf-8")
         (tmp / "report.html").write_text(render_html(rep, pngs), encoding="utf-8")
         for name, obj in (("summary.json", rep.summary()), ("data.json", rep.data())):
-            (tmp / name).write_text(
-                json.dumps(obj, indent=2, allow_nan=False) + "\n", encoding="utf-8"
-            )
+            (tmp / name).write_text(dumps(obj) + "\n", encoding="utf-8")
         files += [Path(n) for n in ("report.md", "report.html", "summary.json", "data.json")]
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     final = out.resolve()
-    if final.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=parent))
-        old.rmdir()
-        final.rename(old)
-        tmp.rename(final)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        tmp.rename(final)
     return [final / f for f in files]

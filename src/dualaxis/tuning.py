@@ -25,7 +25,6 @@ import numpy as np
 
 from .compensators import Compensator, NeuralCompensator, PIDCompensator, make_compensator
 from .controllers import PIDStructure
-from .design import Design, atomic_write_text
 from .errors import DesignError
 from .evolution import (
     Bounds,
@@ -36,6 +35,8 @@ from .evolution import (
     run,
 )
 from .fitness import Fitness, FitnessResult, evaluate_fitness
+from .io.atomic import atomic_write_text
+from .io.design import Design
 from .plants import platform_preset
 from .scenarios import StepScenario
 from .stability import certify, nominal_stable

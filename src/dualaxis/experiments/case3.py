@@ -3,7 +3,7 @@ scheduled by the tangent angle, without and with the neural compensator (Figs. 8
 
 Choices where the paper is silent (all in :class:`~dualaxis.experiments.Settings`):
 
-* The curve is a quarter circle (:func:`dualaxis.design.arc_scenario`) of radius
+* The curve is a quarter circle (:func:`dualaxis.io.design.arc_scenario`) of radius
   ``arc_radius`` (50 mm) at constant feed ``arc_feed`` (10 mm/s), starting at rest at the
   origin heading in -Y and turning counter-clockwise until it heads in +X, then dwelling.
   A feed sweep shows how the contour error scales with speed.
@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from ..contour import Path
-from ..design import arc_scenario
+from ..io.design import arc_scenario
 from ..metrics import contour_stats
 from ..scenarios import Reference
 from ..simulation import simulate

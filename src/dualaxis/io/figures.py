@@ -15,6 +15,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .atomic import atomic_file
+
 __all__ = [
     "contour_error_figure",
     "fitness_history_figure",
@@ -26,11 +28,11 @@ __all__ = [
 
 def save_png(fig, path: str | Path, dpi: int = 120) -> None:
     """Write ``fig`` as PNG atomically and close it."""
-    target = Path(path)
-    tmp = target.with_name(target.name + ".tmp.png")
-    fig.savefig(tmp, dpi=dpi, format="png")
-    plt.close(fig)
-    tmp.replace(target)
+    try:
+        with atomic_file(path, ".tmp.png") as tmp:
+            fig.savefig(tmp, dpi=dpi, format="png")
+    finally:
+        plt.close(fig)
 
 
 def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = None):

@@ -1,22 +1,19 @@
 """Run directories: what ``dualaxis tune`` and ``dualaxis schedule`` write, atomically.
 
 Everything is first written into a hidden temporary folder beside the target and moved
-into place only when complete, so an interrupted or failed run never leaves a
-half-written result.
+into place only when complete (:func:`dualaxis.io.atomic.staged_directory`), so an
+interrupted or failed run never leaves a half-written result.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from ..kernel import run as simulate_run
+from .atomic import staged_directory
 from .design import save_design
-from .errors import DesignError
 from .figures import (
     contour_error_figure,
     fitness_history_figure,
@@ -25,76 +22,12 @@ from .figures import (
     step_response_figure,
 )
 from .jsonio import dumps
-from .kernel import run as simulate_run
 
 __all__ = [
-    "check_output_dir",
     "comparison_rows",
-    "staged_directory",
     "write_schedule_run",
     "write_tune_run",
 ]
-
-
-def check_output_dir(out: Path, marker: str) -> Path:
-    """Refuse an output directory that cannot be (re)written, before any work is done.
-
-    ``out`` may not exist yet, be empty, or hold a previous result of the same command
-    (recognised by its ``marker`` file, e.g. ``result.json``), which will be replaced.
-    Anything else — a file, a non-empty directory of something else, an unwritable
-    place — raises :class:`DesignError`. Returns the directory that will hold the
-    staging folder.
-    """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise DesignError(f"--out {out} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (out / marker).is_file():
-        raise DesignError(
-            f"--out {out} is a non-empty directory without a previous result ({marker}); "
-            "refusing to replace it"
-        )
-    parent = out.resolve().parent
-    probe = parent
-    while not probe.exists():
-        probe = probe.parent
-    try:  # access() says yes to root everywhere: really create (and remove) a folder
-        if not probe.is_dir():
-            raise OSError("not a directory")
-        os.rmdir(tempfile.mkdtemp(prefix=f".{out.name}.probe-", dir=probe))
-    except OSError:
-        raise DesignError(f"--out {out}: cannot write in {probe}") from None
-    return parent
-
-
-@contextmanager
-def staged_directory(out: Path, marker: str):
-    """Yield an empty temporary folder beside ``out``; on success it *replaces* ``out``
-    whole (a previous result is swapped out, never merged with), on failure it is deleted
-    and ``out`` is left as it was. See :func:`check_output_dir` for what is refused."""
-    out = Path(out)
-    parent = check_output_dir(out, marker)
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)
-    except OSError as exc:
-        raise DesignError(f"cannot write to {parent}: {exc.strerror}") from None
-    try:
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    final = out.resolve()
-    if final.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=parent))
-        old.rmdir()
-        final.rename(old)
-        tmp.rename(final)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        tmp.rename(final)
 
 
 def _um(v):

@@ -37,18 +37,18 @@ from typing import Any
 
 import numpy as np
 
-from .compensators import Compensator, NeuralCompensator, NoCompensator, PIDCompensator
-from .contour import Path
-from .controllers import FORMS, PIDStructure
-from .errors import DesignError
-from .plants import PRESETS, Plant
-from .scenarios import StepScenario, TrajectoryScenario, tangent_angle
-from .system import DualAxisSystem
+from ..compensators import Compensator, NeuralCompensator, NoCompensator, PIDCompensator
+from ..contour import Path
+from ..controllers import FORMS, PIDStructure
+from ..errors import DesignError
+from ..plants import PRESETS, Plant
+from ..scenarios import StepScenario, TrajectoryScenario, tangent_angle
+from ..system import DualAxisSystem
+from .atomic import atomic_write_text
 
 __all__ = [
     "Design",
     "arc_scenario",
-    "atomic_write_text",
     "design_to_dict",
     "load_design",
     "parse_design",
@@ -409,15 +409,6 @@ def design_to_dict(design: Design) -> dict:
     out["compensator"] = s.compensator.as_dict(p[6:][None, :] if s.compensator.n_params else None)
     out["scenario"] = design.scenario.as_dict()
     return out
-
-
-def atomic_write_text(path: str | FilePath, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename, so a failure
-    never leaves a half-written file."""
-    target = FilePath(path)
-    tmp = target.with_name(target.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(target)
 
 
 def save_design(design: Design, path: str | FilePath) -> None:
