@@ -45,13 +45,13 @@ Contour and coupling metrics
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import trapezoid
 
 from .errors import DesignError
+from .io.jsonio import finite_or_none
 
 __all__ = [
     "STEP_INFO_KEYS",
@@ -240,7 +240,7 @@ class AxisMetrics:
     def to_dict(self, i: int = 0) -> dict:
         """Plain-python values of candidate ``i``; non-finite floats become ``None``."""
         out: dict = {
-            name: _jsonable(getattr(self, name)[i])
+            name: finite_or_none(getattr(self, name)[i])
             for name in (
                 "rise_time",
                 "settling_time",
@@ -367,8 +367,8 @@ class Metrics:
             raise DesignError(f"candidate index {i} out of range for a batch of {self.batch_size}")
         return {
             "axes": {"x": self.x.to_dict(i), "y": self.y.to_dict(i)},
-            "cross_covariance": _jsonable(self.cross_covariance[i]),
-            "contour_error": {k: _jsonable(self.contour[k][i]) for k in ("max", "rms", "iae")},
+            "cross_covariance": finite_or_none(self.cross_covariance[i]),
+            "contour_error": {k: finite_or_none(self.contour[k][i]) for k in ("max", "rms", "iae")},
         }
 
 
@@ -392,8 +392,3 @@ def evaluate(result, targets: tuple[float, float]) -> Metrics:
             k: np.atleast_1d(v) for k, v in contour_stats(result.t, result.contour_error).items()
         },
     )
-
-
-def _jsonable(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None

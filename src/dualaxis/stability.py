@@ -57,6 +57,7 @@ import numpy as np
 from .compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from .controllers import PIDStructure, pid_polynomials
 from .errors import DesignError
+from .io.jsonio import finite_or_none
 from .plants import DiscretePlant, Plant, discretize
 from .system import DualAxisSystem
 
@@ -877,8 +878,7 @@ class Certificate:
             if x.dtype == bool:
                 out[f.name] = bool(x)
             else:
-                x = float(x)
-                out[f.name] = x if math.isfinite(x) else None
+                out[f.name] = finite_or_none(x)
         return out
 
 

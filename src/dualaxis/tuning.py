@@ -37,6 +37,7 @@ from .evolution import (
 from .fitness import Fitness, FitnessResult, evaluate_fitness
 from .io.atomic import atomic_write_text
 from .io.design import Design
+from .io.jsonio import dumps, finite_or_none
 from .plants import platform_preset
 from .scenarios import StepScenario
 from .stability import certify, nominal_stable
@@ -258,11 +259,6 @@ def package_versions() -> dict[str, str]:
     return out
 
 
-def _f(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
 @dataclass(frozen=True)
 class TuneResult:
     """Outcome of :func:`tune`: the best candidate, its full evaluation and the run's record."""
@@ -305,10 +301,10 @@ class TuneResult:
                 zip(self.problem.system.param_names, map(float, self.params), strict=True)
             ),
             "fitness": {
-                "O_bar": _f(ev.fitness[0]),
-                "O": _f(ev.objective[0]),
-                "S": _f(ev.penalty[0]),
-                "indices": {k: _f(v[0]) for k, v in ev.indices.items()},
+                "O_bar": finite_or_none(ev.fitness[0]),
+                "O": finite_or_none(ev.objective[0]),
+                "S": finite_or_none(ev.penalty[0]),
+                "indices": {k: finite_or_none(v[0]) for k, v in ev.indices.items()},
             },
             **ev.metrics.to_dict(0),
             "spec": {
@@ -325,7 +321,7 @@ class TuneResult:
             "stability": ev.certificate.to_dict(0),
             "certified": self.certified(),
             "history": {
-                k: [_f(v) for v in getattr(hist, k)]
+                k: [finite_or_none(v) for v in getattr(hist, k)]
                 for k in ("generation", "evaluations", "best", "mean", "median", "worst", "sigma")
             },
             "generations": self.optimization.generation,
@@ -569,7 +565,7 @@ class GainSchedule:
             "angles_deg": np.asarray(self.angles_deg).tolist(),
             "gain_names": ["kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y"],
             "gains": np.asarray(self.gains).tolist(),
-            "fitness": [_f(v) for v in self.fitness],
+            "fitness": [finite_or_none(v) for v in self.fitness],
             "spec_met": np.asarray(self.spec_met, bool).tolist(),
             "compensator": np.asarray(self.compensator).tolist(),
             "interpolation": "linear in angle of log(gain); clamped outside the table",
@@ -577,7 +573,7 @@ class GainSchedule:
         }
 
     def to_json(self, path) -> None:
-        atomic_write_text(path, json.dumps(self.to_dict(), indent=2))
+        atomic_write_text(path, dumps(self.to_dict()))
 
     @staticmethod
     def from_json(path) -> GainSchedule:

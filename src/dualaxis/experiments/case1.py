@@ -26,6 +26,7 @@ import numpy as np
 
 from ..compensators import NoCompensator
 from ..controllers import FORMS, PIDStructure
+from ..io.jsonio import to_jsonable
 from ..kernel import run, run_metrics
 from ..plants import platform_preset
 from ..scenarios import StepScenario
@@ -40,7 +41,6 @@ from .common import (
     Table,
     _no_progress,
     fmt,
-    jsonable,
 )
 from .paper import SPEC_XY, TABLE1, table1_gains
 
@@ -268,7 +268,7 @@ def run_case1(settings: Settings, progress: Progress = _no_progress, *, tuned=No
     res.figures += _figures(settings, sched, results, scan)
     res.claims += _claims(settings, printed, scan, sched, results)
     res.text += _text(settings, printed, scan, sched, results)
-    res.data = jsonable(
+    res.data = to_jsonable(
         {
             "printed_check": printed,
             "scale_scan": [

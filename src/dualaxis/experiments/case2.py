@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from ..fitness import evaluate_fitness
+from ..io.jsonio import to_jsonable
 from ..kernel import run
 from ..scenarios import StepScenario
 from .case1 import UNIT_FACTOR, xy_system
@@ -28,7 +29,6 @@ from .common import (
     _no_progress,
     close_to,
     fmt,
-    jsonable,
     seeds_for,
     tune_with_progress,
 )
@@ -186,7 +186,7 @@ def run_case2(
     out.claims += _claims(settings, values, res2)
     out.figures += _figures(settings, designs)
     out.text += _text(settings, values, res2)
-    out.data = jsonable(
+    out.data = to_jsonable(
         {
             "designs": {k: np.asarray(p, float).tolist() for k, (_, p) in designs.items()},
             "values": values,

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..contour import Path
 from ..io.design import arc_scenario
+from ..io.jsonio import to_jsonable
 from ..metrics import contour_stats
 from ..scenarios import Reference
 from ..simulation import simulate
@@ -46,7 +47,6 @@ from .common import (
     Table,
     _no_progress,
     fmt,
-    jsonable,
 )
 from .paper import CASE3_CONTOUR_UM
 
@@ -209,7 +209,7 @@ def run_case3(
     out.claims += _claims(settings, runs, sweep)
     out.figures += _figures(settings, sc, ref, runs, sweep, sched)
     out.text += _text(settings, runs, cert)
-    out.data = jsonable(
+    out.data = to_jsonable(
         {
             "curve": sc.as_dict(),
             "schedule": sched.to_dict(),

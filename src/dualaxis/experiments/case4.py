@@ -31,6 +31,7 @@ from ..compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from ..controllers import FORMS, PIDStructure
 from ..evolution import Bounds
 from ..fitness import evaluate_fitness
+from ..io.jsonio import to_jsonable
 from ..kernel import run, run_metrics
 from ..metrics import contour_stats
 from ..plants import platform_preset
@@ -47,7 +48,6 @@ from .common import (
     Table,
     _no_progress,
     fmt,
-    jsonable,
     seeds_for,
     tune_with_progress,
 )
@@ -359,7 +359,7 @@ def run_case4(settings: Settings, progress: Progress = _no_progress) -> CaseResu
     )
     out.figures += _figures(settings, path_runs, sweep, kin)
     out.text += _text(settings, form, met_fine, met_drive, r_nn, r_pid, report)
-    out.data = jsonable(
+    out.data = to_jsonable(
         {
             "form": form,
             "forms": forms,

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..fitness import Fitness
+from ..io.jsonio import to_jsonable
 from .paper import TABLE1_ANGLES
 
 __all__ = [
@@ -29,7 +30,6 @@ __all__ = [
     "Table",
     "close_to",
     "fmt",
-    "jsonable",
 ]
 
 #: The three verdicts a claim can get.
@@ -220,7 +220,7 @@ class Settings:
         d = asdict(self)
         d["fitness"] = self.fitness.as_dict()
         d["alt_fitness"] = None if self.alt_fitness is None else self.alt_fitness.as_dict()
-        return jsonable(d)
+        return to_jsonable(d)
 
 
 _INT_FIELDS = (
@@ -269,7 +269,7 @@ class Claim:
             raise ValueError(f"claim {self.id}: verdict {self.verdict!r} is not one of {VERDICTS}")
 
     def to_dict(self) -> dict:
-        return jsonable(
+        return to_jsonable(
             {
                 "id": self.id,
                 "claim": self.claim,
@@ -372,26 +372,6 @@ class CaseResult:
 
 
 # --------------------------------------------------------------------------- helpers
-
-
-def jsonable(o):
-    """Plain-python, strict-JSON-ready copy (numpy -> python, non-finite floats -> None)."""
-    if isinstance(o, dict):
-        return {str(k): jsonable(v) for k, v in o.items()}
-    if isinstance(o, list | tuple):
-        return [jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return jsonable(o.tolist())
-    if isinstance(o, bool | np.bool_):
-        return bool(o)
-    if isinstance(o, int | np.integer):
-        return int(o)
-    if isinstance(o, float | np.floating):
-        v = float(o)
-        return v if math.isfinite(v) else None
-    if isinstance(o, complex | np.complexfloating):
-        return [jsonable(float(o.real)), jsonable(float(o.imag))]
-    return o
 
 
 def angle_label(a: float) -> str:

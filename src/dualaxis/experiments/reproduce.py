@@ -9,11 +9,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..io.jsonio import to_jsonable
 from .case1 import run_case1, tune_table1
 from .case2 import run_case2, tune_case2
 from .case3 import run_case3
 from .case4 import run_case4
-from .common import VERDICTS, CaseResult, Claim, Progress, Settings, _no_progress, jsonable
+from .common import VERDICTS, CaseResult, Claim, Progress, Settings, _no_progress
 
 __all__ = ["Reproduction", "reproduce"]
 
@@ -47,7 +48,7 @@ class Reproduction:
     def summary(self) -> dict:
         """The content of ``summary.json``: one entry per claim, and the run's record."""
         s = self.settings
-        return jsonable(
+        return to_jsonable(
             {
                 "paper": PAPER,
                 "run": {
@@ -68,7 +69,7 @@ class Reproduction:
 
     def data(self) -> dict:
         """Every case's detailed numbers (``data.json``)."""
-        return jsonable({c.key: c.data for c in self.cases})
+        return to_jsonable({c.key: c.data for c in self.cases})
 
 
 def reproduce(settings: Settings | None = None, progress: Progress = _no_progress) -> Reproduction:
