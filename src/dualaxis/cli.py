@@ -235,14 +235,12 @@ def _progress_callback(progress, task, total, by_evaluations=False):
     return cb
 
 
-def _print_comparison(results: dict) -> None:
-    from .io.runs import comparison_rows
-
+def _print_comparison(names: list[str], rows: list[tuple[str, list]]) -> None:
     t = Table(title="Tuned designs compared (same step, same seed)")
     t.add_column("")
-    for name in results:
+    for name in names:
         t.add_column(name, justify="right")
-    for label, vals in comparison_rows(results):
+    for label, vals in rows:
         t.add_row(label, *(_fmt(v) for v in vals))
     err_console.print(t)
 
@@ -316,8 +314,8 @@ def tune(
 
     from .io.atomic import check_output_dir
     from .io.runs import write_tune_run
+    from .pipeline import tune_with_baseline
     from .tuning import CMAES_EVALUATIONS
-    from .tuning import tune as run_tune
 
     try:
         check_output_dir(out, "result.json")
@@ -338,31 +336,10 @@ def tune(
             ),
             sample_time,
         )
-        kind = problem.system.compensator.kind
-        if baseline and kind == "none":
+        if baseline and problem.system.compensator.kind == "none":
             raise DesignError(
                 "--baseline compares with the uncompensated design: choose --compensator pid or neural"
             )
-        common = dict(
-            optimizer=optimizer,
-            seed=seed,
-            generations=generations,
-            evaluations=evaluations,
-            n_parents=parents,
-            n_offspring=offspring,
-            popsize=popsize,
-            platform=platform,
-        )
-        jobs = []
-        if baseline:
-            from .compensators import NoCompensator
-            from .tuning import TuningProblem, default_bounds
-
-            plain = problem.system.with_compensator(NoCompensator())
-            base = TuningProblem(plain, problem.scenario, default_bounds(plain), problem.fitness)
-            jobs.append(("baseline", base))
-        jobs.append((kind, problem))
-        runs = {}
         with Progress(
             TextColumn("[bold]{task.fields[name]}"),
             BarColumn(),
@@ -373,36 +350,42 @@ def tune(
         ) as progress:
             by_evals = evaluations is not None or (optimizer == "cmaes" and generations is None)
             total = (evaluations or CMAES_EVALUATIONS) if by_evals else (generations or 25)
-            for name, prob in jobs:
+
+            def callbacks(name, prob):
                 task = progress.add_task(
                     "", total=total, name=f"{name} θ={prob.scenario.angle_deg:g}°"
                 )
-                warm = None
-                if name != "baseline" and "baseline" in runs:
-                    warm = runs["baseline"].params[:6]
-                runs[name] = run_tune(
-                    prob,
-                    callback=_progress_callback(progress, task, total, by_evals),
-                    warm_start=warm,
-                    **common,
-                )
-        result = write_tune_run(out, runs)
+                return _progress_callback(progress, task, total, by_evals)
+
+            result = tune_with_baseline(
+                problem,
+                baseline=baseline,
+                optimizer=optimizer,
+                seed=seed,
+                generations=generations,
+                evaluations=evaluations,
+                n_parents=parents,
+                n_offspring=offspring,
+                popsize=popsize,
+                platform=platform,
+                callbacks=callbacks,
+            )
+        written = write_tune_run(out, result.runs)
     except DesignError as exc:
         _fail(str(exc))
-    main_run = runs[list(runs)[-1]]
-    if main_run.problem.system.compensator.n_params and not main_run.certified():
+    if result.certificate_failed:
         err_console.print(
             "[bold red]WARNING:[/] the tuned design does NOT pass its stability certificate "
             "(g1, g2, g3 < 1); see stability in result.json",
             highlight=False,
         )
     if baseline:
-        _print_comparison({n: r.to_dict() for n, r in runs.items()})
+        _print_comparison(list(result.runs), result.comparison())
     err_console.print(
         f"wrote {out}/design.toml, result.json, step_x.png, step_y.png, contour_error.png, fitness.png"
     )
     if json_out:
-        typer.echo(dumps(result))
+        typer.echo(dumps(written))
 
 
 @app.command()

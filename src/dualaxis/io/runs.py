@@ -24,37 +24,9 @@ from .figures import (
 from .jsonio import dumps
 
 __all__ = [
-    "comparison_rows",
     "write_schedule_run",
     "write_tune_run",
 ]
-
-
-def _um(v):
-    return None if v is None else 1e6 * v
-
-
-def comparison_rows(results: dict) -> list[tuple[str, list]]:
-    """Rows ``(label, [value per run])`` comparing tuned designs (``{name: result dict}``)."""
-
-    def col(f):
-        return [f(r) for r in results.values()]
-
-    return [
-        ("contour error max (µm)", col(lambda r: _um(r["contour_error"]["max"]))),
-        ("contour error RMS (µm)", col(lambda r: _um(r["contour_error"]["rms"]))),
-        ("contour error IAE (µm·s)", col(lambda r: _um(r["contour_error"]["iae"]))),
-        ("X rise time (s)", col(lambda r: r["axes"]["x"]["rise_time"])),
-        ("Y rise time (s)", col(lambda r: r["axes"]["y"]["rise_time"])),
-        ("X overshoot (%)", col(lambda r: r["axes"]["x"]["overshoot"])),
-        ("Y overshoot (%)", col(lambda r: r["axes"]["y"]["overshoot"])),
-        ("X steady-state error (µm)", col(lambda r: _um(r["axes"]["x"]["steady_state_error"]))),
-        ("Y steady-state error (µm)", col(lambda r: _um(r["axes"]["y"]["steady_state_error"]))),
-        ("fitness Ō", col(lambda r: r["fitness"]["O_bar"])),
-        ("specification met", col(lambda r: r["spec"]["met"])),
-        ("g1, g2, g3 < 1 (certified)", col(lambda r: r["certified"])),
-        ("run time (s)", col(lambda r: r["run_time"])),
-    ]
 
 
 def write_tune_run(out: Path, runs: dict) -> dict:
