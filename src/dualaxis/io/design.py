@@ -309,8 +309,9 @@ def _points_scenario(file: FilePath, base: FilePath | None) -> TrajectoryScenari
     )
 
 
-def _parse_scenario(t: _Table, base: FilePath | None):
+def _parse_scenario(t: _Table, base: FilePath | None) -> StepScenario | TrajectoryScenario:
     kind = t.string("kind", "step", choices=("step", "arc", "points"))
+    sc: StepScenario | TrajectoryScenario
     if kind == "step":
         sc = StepScenario(
             angle_deg=t.number("angle_deg", 15.0),

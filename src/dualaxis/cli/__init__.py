@@ -1,0 +1,12 @@
+"""The ``dualaxis`` command line (``dualaxis = "dualaxis.cli:main"``).
+
+:mod:`.app` builds the typer ``app`` from one module per command (:mod:`.evaluate` for
+``evaluate`` and ``certify``, :mod:`.tune`, :mod:`.schedule`, :mod:`.reproduce`);
+:mod:`.output` prints, :mod:`.options` holds the options several commands share.
+"""
+
+from __future__ import annotations
+
+from .app import app, main
+
+__all__ = ["app", "main"]

@@ -1,0 +1,59 @@
+"""``dualaxis reproduce``: the paper's Cases 1-4 and the report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..errors import DesignError
+from .output import err_console, fail
+
+__all__ = ["reproduce"]
+
+
+def reproduce(
+    out: Annotated[Path, typer.Option(help="Output directory (replaced atomically).")],
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Fewer angles and generations (under 2 minutes).")
+    ] = False,
+    workers: Annotated[int, typer.Option(help="Worker processes for the Case 1 angles.")] = 2,
+    seed: Annotated[int, typer.Option(help="Master seed of every tuning run.")] = 0,
+) -> None:
+    """Reproduce the paper's Cases 1-4: report.md, report.html, figures, tables, summary.json."""
+    from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+
+    from ..experiments import Settings
+    from ..experiments import reproduce as run_reproduction
+    from ..io.atomic import check_output_dir
+    from ..report import write_report
+
+    try:
+        check_output_dir(out, "summary.json")
+        settings = (Settings.quick if quick else Settings.full)(workers=workers, seed=seed)
+        with Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed:.0f}/{task.total:.0f}"),
+            TimeElapsedColumn(),
+            console=err_console,
+        ) as progress:
+            tasks: dict[str, TaskID] = {}
+
+            def cb(name: str, done: float, total: float) -> None:
+                if name not in tasks:
+                    tasks[name] = progress.add_task(name, total=total)
+                progress.update(tasks[name], completed=done, total=total)
+
+            rep = run_reproduction(settings, cb)
+        write_report(rep, out)
+    except DesignError as exc:
+        fail(str(exc))
+    counts = rep.counts()
+    err_console.print(
+        f"{len(rep.claims)} claims: "
+        + ", ".join(f"{n} {v}" for v, n in counts.items())
+        + f" ({rep.run_time:.0f} s)"
+    )
+    err_console.print(f"wrote {out}/report.md, report.html, summary.json, figures/, tables/")
