@@ -1,30 +1,60 @@
-"""End-to-end checks of the ``dualaxis`` command as a user meets it (a real subprocess)."""
+"""The ``dualaxis`` commands in-process (typer's ``CliRunner``): options, outputs, files,
+and every error path as the user meets it — exit status 2 and one line naming the
+problem. The console entry point as a real subprocess: ``tests/test_entry_point.py``."""
 
 import json
-import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
+
+from dualaxis.cli import app, main
+from dualaxis.errors import DesignError
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 
 
-def run(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "dualaxis.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
+def run(*args):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def strict_json(text: str):
+    """Parse ``text``, refusing the NaN / Infinity tokens plain ``json.loads`` accepts."""
+
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON token {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def ok(r):
+    assert r.exit_code == 0, r.output
+    assert r.exception is None
+    return r
+
+
+def refused(r, msg: str) -> str:
+    """The command stopped on bad input as documented: status 2, nothing on stdout, and
+    stderr ending in one ``error: ...`` line that names the problem (after the progress
+    bar's last state, if the problem showed while tuning); no exception escaped."""
+    assert r.exit_code == 2, r.output
+    assert isinstance(r.exception, SystemExit), r.exception  # typer.Exit, not a crash
+    assert r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert [ln for ln in lines if "error:" in ln] == lines[-1:], r.stderr
+    assert lines[-1].startswith("error: ") and msg in lines[-1], r.stderr
+    return lines[-1]
+
+
+# ----------------------------------------------------------------------------- evaluate
 
 
 def test_evaluate_json_has_the_documented_keys():
-    p = run("evaluate", EXAMPLES / "paper-15deg.toml", "--json")
-    assert p.returncode == 0, p.stderr
-    res = json.loads(p.stdout)  # strict JSON: no NaN / Infinity tokens
+    res = strict_json(ok(run("evaluate", EXAMPLES / "paper-15deg.toml", "--json")).stdout)
+    assert res["design"] == str(EXAMPLES / "paper-15deg.toml")
     for axis in ("x", "y"):
         for key in ("rise_time", "settling_time", "overshoot", "steady_state_error"):
             assert key in res["axes"][axis]
@@ -47,23 +77,27 @@ def test_evaluate_json_has_the_documented_keys():
 
 
 def test_evaluate_table_output_and_certify():
-    p = run("evaluate", EXAMPLES / "polisher-case4-pid.toml")
-    assert p.returncode == 0, p.stderr
-    assert "Axis step metrics" in p.stdout and "Stability certificate" in p.stdout
-    p = run("certify", EXAMPLES / "polisher-case4-pid.toml", "--json")
-    assert p.returncode == 0, p.stderr
-    st = json.loads(p.stdout)["stability"]
+    r = ok(run("evaluate", EXAMPLES / "polisher-case4-pid.toml"))
+    assert "Axis step metrics" in r.stdout and "Stability certificate" in r.stdout
+    assert "µrad" in r.stdout  # the polisher's phi axis in its own unit
+    assert "contour error (Eq. 1)" in r.stdout
+    r = ok(run("certify", EXAMPLES / "polisher-case4-pid.toml", "--json"))
+    st = strict_json(r.stdout)["stability"]
     assert st["nominal_stable"] is True
+    r = ok(run("certify", EXAMPLES / "polisher-case4-pid.toml"))
+    assert "Stability certificate" in r.stdout and "Axis step metrics" not in r.stdout
 
 
 def test_evaluate_arc_reports_true_contour_error():
-    p = run("evaluate", EXAMPLES / "neural-arc.toml", "--json")
-    assert p.returncode == 0, p.stderr
-    res = json.loads(p.stdout)
+    res = strict_json(ok(run("evaluate", EXAMPLES / "neural-arc.toml", "--json")).stdout)
     true, eq1 = res["true_contour_error"], res["contour_error"]
     assert 0 < true["rms"] <= true["max"] and 0 < eq1["rms"] <= eq1["max"]
     # The two measure different things: past the end of an open arc the axes overshoot
     # along the tangent, which is off the path (true error) but on the tangent line (Eq. 1).
+    assert (
+        "true (nearest-point) contour error"
+        in ok(run("evaluate", EXAMPLES / "neural-arc.toml")).stdout
+    )
 
 
 def _variant(tmp_path, old, new):
@@ -85,15 +119,9 @@ def _variant(tmp_path, old, new):
         ("platform = ", "platform = [", "not valid TOML"),
     ],
 )
-def test_bad_input_gives_one_clear_line(tmp_path, old, new, msg):
-    f = _variant(tmp_path, old, new)
-    for cmd in ("evaluate", "certify"):
-        p = run(cmd, f, "--json")
-        assert p.returncode == 2
-        assert p.stdout == ""
-        assert "Traceback" not in p.stderr
-        assert msg in " ".join(p.stderr.split())
-        assert len(p.stderr.strip().splitlines()) <= 3  # one message (rich may wrap it)
+@pytest.mark.parametrize("cmd", ["evaluate", "certify"])
+def test_bad_design_gives_one_clear_line(tmp_path, cmd, old, new, msg):
+    refused(run(cmd, _variant(tmp_path, old, new), "--json"), msg)
 
 
 def test_improper_plant_and_missing_file(tmp_path):
@@ -102,29 +130,38 @@ def test_improper_plant_and_missing_file(tmp_path):
     )
     f = tmp_path / "improper.toml"
     f.write_text(text)
-    p = run("evaluate", f)
-    assert p.returncode == 2 and "not strictly proper" in p.stderr and "Traceback" not in p.stderr
-    p = run("evaluate", tmp_path / "missing.toml")
-    assert p.returncode == 2 and "does not exist" in p.stderr
+    refused(run("evaluate", f), "not strictly proper")
+    refused(run("evaluate", tmp_path / "missing.toml"), "does not exist")
+    refused(run("certify", tmp_path / "missing.toml"), "does not exist")
 
 
 def test_unstable_gains_are_refused_clearly(tmp_path):
     # ki far above what kp and kd can hold: Routh-Hurwitz fails for the X loop
     f = _variant(tmp_path, "ki = 1.808e-6", "ki = 10.0")
-    p = run("evaluate", f)
-    assert p.returncode == 2
-    assert "do not stabilise" in p.stderr and "Traceback" not in p.stderr
-    p = run("certify", f, "--json")
-    assert p.returncode == 0
-    assert json.loads(p.stdout)["stability"]["nominal_stable"] is False
+    refused(run("evaluate", f), "do not stabilise")
+    r = ok(run("certify", f, "--json"))
+    assert strict_json(r.stdout)["stability"]["nominal_stable"] is False
+
+
+@pytest.mark.parametrize(
+    "args",
+    [("evaluate",), ("tune", "--evaluations", "many"), ("tune", "--no-such"), ("frobnicate",)],
+)
+def test_usage_errors_exit_2(args):
+    """A missing argument, a mistyped value or option: click's usage error, status 2."""
+    r = run(*args)
+    assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
+    assert r.stdout == "" and "Usage:" in r.stderr
+
+
+# ----------------------------------------------------------------------------- tune
 
 
 def test_tune_writes_a_complete_run_directory(tmp_path):
     out = tmp_path / "run"
     args = ["--compensator", "neural", "--baseline", "--evaluations", "120", "--seed", "2"]
-    p = run("tune", *args, "--out", out, "--json")
-    assert p.returncode == 0, p.stderr
-    res = json.loads(p.stdout)
+    r = ok(run("tune", *args, "--out", out, "--json"))
+    res = strict_json(r.stdout)
     for f in (
         "design.toml",
         "result.json",
@@ -136,7 +173,8 @@ def test_tune_writes_a_complete_run_directory(tmp_path):
         "baseline/result.json",
     ):
         assert (out / f).is_file(), f
-    saved = json.loads((out / "result.json").read_text())
+    assert not list(tmp_path.glob(".run.*"))  # no staging folder left behind
+    saved = strict_json((out / "result.json").read_text())
     assert saved == res
     assert res["seed"] == 2 and res["compensator"] == "neural"
     assert {
@@ -151,86 +189,56 @@ def test_tune_writes_a_complete_run_directory(tmp_path):
         "versions",
         "run_time",
     } <= set(res)
-    assert "Tuned designs compared" in p.stderr
+    base = strict_json((out / "baseline" / "result.json").read_text())
+    assert base["compensator"] == "none"
+    assert res["compared_with"] == {
+        "baseline": {"dir": "baseline", "contour_error": base["contour_error"]}
+    }
+    # warm-started from the baseline's PID gains
+    assert res["settings"]["warm_start"] == list(base["params"].values())
+    assert "Tuned designs compared" in r.stderr and "contour error max (µm)" in r.stderr
+    assert f"wrote {out}/design.toml" in " ".join(r.stderr.split())
     # the tuned design is accepted by evaluate as it is
-    p2 = run("evaluate", out / "design.toml", "--json")
-    assert p2.returncode == 0, p2.stderr
-    ev = json.loads(p2.stdout)
+    ev = strict_json(ok(run("evaluate", out / "design.toml", "--json")).stdout)
     assert ev["contour_error"]["max"] == pytest.approx(res["contour_error"]["max"], rel=1e-9)
 
 
-def test_tune_refuses_impossible_options_without_writing(tmp_path):
-    out = tmp_path / "never"
-    for args, msg in (
+@pytest.mark.parametrize(
+    "args,msg",
+    [
         (("--optimizer", "simplex"), "optimizer"),
         (("--compensator", "fuzzy"), "compensator"),
         (("--generations", "0"), "generations"),
         (("--optimizer", "ep", "--popsize", "9"), "popsize"),
         (("--compensator", "none", "--baseline"), "--baseline"),
         (("--seed", "-3"), "seed"),
-    ):
-        p = run("tune", *args, "--out", out)
-        assert p.returncode == 2, (args, p.stderr)
-        assert msg in p.stderr and "Traceback" not in p.stderr
-        assert not out.exists()
-
-
-def test_schedule_writes_table1_and_schedule(tmp_path):
-    out = tmp_path / "sched"
-    args = ["--angles", "0,45,90", "--optimizer", "ep", "--generations", "2", "--parents", "6"]
-    p = run("schedule", *args, "--offspring", "2", "--workers", "2", "--out", out, "--json")
-    assert p.returncode == 0, p.stderr
-    rows = (out / "table1.csv").read_text().splitlines()
-    assert rows[0].split(",")[:7] == ["angle_deg", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y"]
-    assert len(rows) == 4
-    sched = json.loads((out / "schedule.json").read_text())
-    assert sched["angles_deg"] == [0.0, 45.0, 90.0] and len(sched["gains"]) == 3
-    assert (out / "schedule.png").is_file() and (out / "results.json").is_file()
-    p = run("schedule", "--angles", "0:90:0", "--out", out)
-    assert p.returncode == 2 and "angles" in p.stderr
+        (("--spec-overshoot", "-1"), "overshoot"),
+        (("--sample-time", "0"), "sample_time"),
+        (("--form", "pd"), "form"),
+        ((EXAMPLES / "neural-arc.toml",), "kind = 'step'"),
+        ((EXAMPLES / "paper-15deg.toml", "--form", "i-pd"), "--sample-time and --form"),
+    ],
+)
+def test_tune_refuses_impossible_options_without_writing(tmp_path, args, msg):
+    out = tmp_path / "never"
+    refused(run("tune", *args, "--out", out), msg)
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []  # nothing staged either
 
 
 def test_tune_specification_options(tmp_path):
     out = tmp_path / "strict"
     args = ["--compensator", "none", "--evaluations", "60", "--spec-rise-time", "1e-6"]
-    p = run("tune", *args, "--out", out, "--json")
-    assert p.returncode == 0, p.stderr
-    res = json.loads(p.stdout)
+    res = strict_json(ok(run("tune", *args, "--out", out, "--json")).stdout)
     assert res["spec"]["limits"]["rise_time"] == 1e-6
     assert res["spec"]["x"]["rise_time"] is False and res["spec"]["met"] is False
-    p = run("tune", "--spec-overshoot", "-1", "--out", tmp_path / "never")
-    assert p.returncode == 2 and "overshoot" in p.stderr and "Traceback" not in p.stderr
-
-
-def test_out_directory_rules(tmp_path):
-    """A previous result is replaced whole (never merged); anything else is refused
-    before any work is done."""
-    out = tmp_path / "run"
-    base = ["--compensator", "none", "--evaluations", "30", "--out", out]
-    assert run("tune", *base).returncode == 0
-    (out / "stale.txt").write_text("old")
-    assert run("tune", *base).returncode == 0
-    assert not (out / "stale.txt").exists() and (out / "result.json").is_file()
-    other = tmp_path / "mine"
-    other.mkdir()
-    (other / "thesis.tex").write_text("precious")
-    p = run("tune", "--compensator", "none", "--evaluations", "30", "--out", other)
-    assert p.returncode == 2 and "refusing to replace" in p.stderr
-    assert (other / "thesis.tex").read_text() == "precious"
-    for cmd in (("tune",), ("schedule",), ("reproduce", "--quick")):
-        p = run(*cmd, "--out", "/proc/dualaxis-cannot-write")
-        assert p.returncode == 2 and "cannot write" in p.stderr, (cmd, p.stderr)
 
 
 def test_tune_paper_fitness_form_sample_time_and_angle(tmp_path):
-    import tomllib
-
     out = tmp_path / "opts"
     args = ["--compensator", "none", "--evaluations", "40", "--paper-fitness"]
     args += ["--form", "i-pd", "--sample-time", "2e-3", "--angle", "30"]
-    p = run("tune", *args, "--out", out, "--json")
-    assert p.returncode == 0, p.stderr
-    res = json.loads(p.stdout)
+    res = strict_json(ok(run("tune", *args, "--out", out, "--json")).stdout)
     fit = res["settings"]["fitness"]
     assert fit["contour_weight"] == 0.0 and fit["constraint"] == "penalty"
     assert res["angle_deg"] == 30.0
@@ -238,6 +246,97 @@ def test_tune_paper_fitness_form_sample_time_and_angle(tmp_path):
     assert design["sample_time"] == 2e-3
     assert design["controller"]["x"]["form"] == "i-pd"
     assert design["scenario"]["angle_deg"] == 30.0
-    for bad, msg in ((["--sample-time", "0"], "sample_time"), (["--form", "pd"], "form")):
-        p = run("tune", *bad, "--out", tmp_path / "never")
-        assert p.returncode == 2 and msg in p.stderr and "Traceback" not in p.stderr
+
+
+def test_tune_from_a_design_file_keeps_its_structure(tmp_path):
+    out = tmp_path / "from-design"
+    args = [EXAMPLES / "polisher-case4-pid.toml", "--compensator", "none", "--evaluations", "30"]
+    res = strict_json(ok(run("tune", *args, "--angle", "20", "--out", out, "--json")).stdout)
+    assert res["angle_deg"] == 20.0 and res["compensator"] == "none"
+    design = tomllib.loads((out / "design.toml").read_text())
+    assert design["platform"] == "watch-polisher"
+
+
+def test_out_directory_rules(tmp_path):
+    """A previous result is replaced whole (never merged); anything else is refused
+    before any work is done."""
+    out = tmp_path / "run"
+    base = ["--compensator", "none", "--evaluations", "30", "--out", out]
+    ok(run("tune", *base))
+    (out / "stale.txt").write_text("old")
+    ok(run("tune", *base))
+    assert not (out / "stale.txt").exists() and (out / "result.json").is_file()
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "thesis.tex").write_text("precious")
+    refused(
+        run("tune", "--compensator", "none", "--evaluations", "30", "--out", other),
+        "refusing to replace",
+    )
+    assert (other / "thesis.tex").read_text() == "precious"
+    a_file = tmp_path / "a-file"
+    a_file.write_text("x")
+    refused(run("tune", "--out", a_file), "is not a directory")
+    for cmd in (("tune",), ("schedule",), ("reproduce", "--quick")):
+        refused(run(*cmd, "--out", "/proc/dualaxis-cannot-write"), "cannot write")
+
+
+# ----------------------------------------------------------------------------- schedule
+
+
+def test_schedule_writes_table1_and_schedule(tmp_path):
+    out = tmp_path / "sched"
+    args = ["--angles", "0,45,90", "--optimizer", "ep", "--generations", "2", "--parents", "6"]
+    r = ok(run("schedule", *args, "--offspring", "2", "--workers", "1", "--out", out, "--json"))
+    rows = (out / "table1.csv").read_text().splitlines()
+    assert rows[0].split(",")[:7] == ["angle_deg", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y"]
+    assert len(rows) == 4
+    sched = strict_json((out / "schedule.json").read_text())
+    assert sched["angles_deg"] == [0.0, 45.0, 90.0] and len(sched["gains"]) == 3
+    assert strict_json(r.stdout) == sched
+    assert (out / "schedule.png").is_file() and len(
+        strict_json((out / "results.json").read_text())
+    ) == 3
+    assert "Gain schedule (Table 1)" in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args,msg",
+    [
+        (("--angles", "0:90:0"), "angles"),
+        (("--angles", "0,0"), "repeat"),
+        (("--angles", "200"), "±180"),
+        (("--workers", "0"), "workers"),
+        (("--compensator", "fuzzy", "--workers", "1"), "compensator"),
+    ],
+)
+def test_schedule_refuses_bad_options(tmp_path, args, msg):
+    out = tmp_path / "never"
+    refused(run("schedule", *args, "--out", out), msg)
+    assert not out.exists()
+
+
+# ----------------------------------------------------------------------------- main()
+
+
+@pytest.mark.parametrize(
+    "exc,code,msg",
+    [
+        (DesignError("bad thing"), 2, "error: bad thing"),
+        (KeyboardInterrupt(), 130, "interrupted"),
+        (RuntimeError("oops"), 70, "internal error: RuntimeError: oops"),
+    ],
+)
+def test_main_never_shows_a_traceback(monkeypatch, capsys, exc, code, msg):
+    """The console script's wrapper: whatever escapes a command becomes one line and a
+    status (2 for bad input, 130 for Ctrl-C, 70 for a bug)."""
+
+    def boom():
+        raise exc
+
+    monkeypatch.setattr(sys.modules["dualaxis.cli.app"], "app", boom)
+    with pytest.raises(SystemExit) as e:
+        main()
+    assert e.value.code == code
+    out, err = capsys.readouterr()
+    assert out == "" and msg in err and "Traceback" not in err

@@ -9,6 +9,7 @@ from the time-domain update law; and the numpy reference simulator.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import math
@@ -17,7 +18,7 @@ import warnings
 import control as ct
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy import signal
 from scipy.optimize import minimize_scalar
@@ -25,6 +26,7 @@ from scipy.optimize import minimize_scalar
 from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
+from dualaxis.kernel import run as run_kernel
 from dualaxis.plants import PRESETS, Plant, discretize
 from dualaxis.scenarios import StepScenario
 from dualaxis.simulation import simulate
@@ -736,13 +738,22 @@ def _fast(cert) -> bool:
     return bool(np.all(rate < -3.0))
 
 
+@functools.cache
+def _system(base: str, kind: str) -> DualAxisSystem:
+    """One system per (base, kind), so its discretised plants are computed once."""
+    plants = WP if base == "case4" else XY
+    comp = {"none": NoCompensator(), "pid": PIDCompensator(), "neural": NeuralCompensator()}[kind]
+    return DualAxisSystem(*plants, sample_time=H, compensator=comp)
+
+
 def _design(base, kind, logs, w, target, angle):
     """A design with gains log-uniform around a base, and a compensator scaled so that
     its loop gain is about ``target`` (so that roughly two thirds pass)."""
-    plants, gains = (WP, CASE4_1 + CASE4_2) if base == "case4" else (XY, TABLE1_X + TABLE1_Y)
+    gains = CASE4_1 + CASE4_2 if base == "case4" else TABLE1_X + TABLE1_Y
     g = np.asarray(gains) * 10 ** np.asarray(logs)
-    comp = {"none": NoCompensator(), "pid": PIDCompensator(), "neural": NeuralCompensator()}[kind]
-    system = DualAxisSystem(*plants, sample_time=H, compensator=comp)
+    system = _system(base, kind)
+    # Nominally unstable designs are never certified: reject them before the costly part.
+    assume(bool(np.all(nominal_stable(system, np.r_[g, np.zeros(system.n_params - 6)]))))
     if kind == "none":
         return system, g
     if kind == "pid":
@@ -760,7 +771,7 @@ def _design(base, kind, logs, w, target, angle):
 
 
 @settings(
-    max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+    max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )
 @given(
     base=st.sampled_from(["case4", "table1"]),
@@ -771,11 +782,13 @@ def _design(base, kind, logs, w, target, angle):
     angle=st.floats(-90.0, 90.0),
 )
 def test_certified_designs_stay_bounded(base, kind, logs, w, target, angle):
+    """200 certified designs (uncertified draws are rejected with ``assume``, so they do
+    not count), each simulated with the compiled kernel (equal to the numpy reference,
+    see tests/test_kernel.py; the reference would take most of the suite's time here)."""
     system, p = _design(base, kind, logs, w, target, angle)
     cert = certify(system, p, math.radians(angle))
-    if not (cert.loop_certified[0] or cert.paper_certified[0]):
-        return
-    res = simulate(system, p, StepScenario(angle_deg=angle, amplitude=1.0, duration=3.0))
+    assume(cert.loop_certified[0] or cert.paper_certified[0])
+    res = run_kernel(system, p, StepScenario(angle_deg=angle, amplitude=1.0, duration=3.0))
     assert _growth_ok(res, _fast(cert)), cert.to_dict()
 
 

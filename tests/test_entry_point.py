@@ -1,0 +1,77 @@
+"""The ``dualaxis`` console script as a real subprocess: the entry point is declared and
+runs, stdout carries only the JSON, bad input ends the process with status 2 and one line.
+
+Everything else about the commands is tested in-process in ``tests/test_cli.py``.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from importlib.metadata import PackageNotFoundError, distribution
+from pathlib import Path
+
+import pytest
+
+import dualaxis
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+COMMANDS = ("evaluate", "certify", "tune", "schedule", "reproduce")
+
+
+def _script() -> list[str]:
+    """The installed ``dualaxis`` script next to this interpreter, else ``python -m``."""
+    exe = shutil.which("dualaxis", path=str(Path(sys.executable).parent))
+    return [exe] if exe else [sys.executable, "-m", "dualaxis.cli"]
+
+
+def run(*args):
+    # The same package as the in-process tests import, whatever the script would find.
+    src = str(Path(dualaxis.__file__).resolve().parents[1])
+    path = [src, *filter(None, [os.environ.get("PYTHONPATH")])]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(path)}
+    return subprocess.run(
+        [*_script(), *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=300,
+    )
+
+
+def test_console_script_is_declared_and_starts():
+    try:
+        eps = distribution("dualaxis").entry_points
+    except PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
+        pytest.skip("dualaxis is not installed")
+    assert {ep.name: ep.value for ep in eps if ep.group == "console_scripts"} == {
+        "dualaxis": "dualaxis.cli:main"
+    }
+    p = run("--help")
+    assert p.returncode == 0, p.stderr
+    for cmd in COMMANDS:
+        assert cmd in p.stdout
+
+
+def test_evaluate_json_is_all_of_stdout():
+    p = run("evaluate", EXAMPLES / "paper-15deg.toml", "--json")
+    assert p.returncode == 0, p.stderr
+
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON token {token}")
+
+    res = json.loads(p.stdout, parse_constant=refuse)
+    assert set(res) >= {"design", "axes", "contour_error", "stability"}
+
+
+def test_bad_input_ends_the_process_with_one_line(tmp_path):
+    f = tmp_path / "d.toml"
+    f.write_text((EXAMPLES / "paper-15deg.toml").read_text().replace("kp = 2.221e-3", "kp = nan"))
+    p = run("evaluate", f, "--json")
+    assert p.returncode == 2
+    assert p.stdout == ""
+    assert "Traceback" not in p.stderr
+    assert p.stderr.strip().splitlines() == ["error: controller.x.kp must be finite, got nan"]

@@ -1,0 +1,78 @@
+"""dualaxis.io: the one JSON sanitiser and the atomic writers every output goes through."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from dualaxis.errors import DesignError
+from dualaxis.io.atomic import atomic_file, atomic_write_text, staged_directory
+from dualaxis.io.jsonio import dumps, finite_or_none, to_jsonable
+
+
+def test_to_jsonable_makes_plain_strict_json():
+    obj = {
+        "a": np.arange(3),
+        "b": (np.float64(1.5), np.nan, math.inf, -np.inf),
+        "c": {1: np.bool_(True), 2.5: np.int32(7)},
+        "d": np.array([[1.0, np.nan]]),
+        "e": np.complex128(1 - 2j),
+        "f": complex(math.nan, 3.0),
+        "g": None,
+        "h": "text",
+        "i": np.float32(0.25),
+    }
+    out = to_jsonable(obj)
+    assert out == {
+        "a": [0, 1, 2],
+        "b": [1.5, None, None, None],
+        "c": {"1": True, "2.5": 7},
+        "d": [[1.0, None]],
+        "e": [1.0, -2.0],
+        "f": [None, 3.0],
+        "g": None,
+        "h": "text",
+        "i": 0.25,
+    }
+    assert type(out["c"]["1"]) is bool and type(out["c"]["2.5"]) is int
+    assert to_jsonable(out) == out  # idempotent
+    assert json.loads(dumps(obj)) == out
+    assert "NaN" not in dumps(obj) and "Infinity" not in dumps(obj)
+
+
+def test_finite_or_none():
+    assert finite_or_none(np.float64(2.0)) == 2.0 and type(finite_or_none(3)) is float
+    for v in (math.nan, math.inf, -math.inf, np.float32("nan")):
+        assert finite_or_none(v) is None
+
+
+def test_atomic_file_writes_whole_or_not_at_all(tmp_path):
+    f = tmp_path / "a.txt"
+    atomic_write_text(f, "first")
+    assert f.read_text() == "first"
+    with pytest.raises(RuntimeError), atomic_file(f) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError
+    assert f.read_text() == "first" and sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+
+
+def test_staged_directory_replaces_whole_or_leaves_alone(tmp_path):
+    out = tmp_path / "run"
+    with staged_directory(out, "result.json") as d:
+        (d / "result.json").write_text("{}")
+        (d / "old.txt").write_text("x")
+    with staged_directory(out, "result.json") as d:
+        (d / "result.json").write_text("[]")
+    assert sorted(p.name for p in out.iterdir()) == ["result.json"]  # replaced, not merged
+    with pytest.raises(RuntimeError), staged_directory(out, "result.json") as d:
+        (d / "result.json").write_text("half")
+        raise RuntimeError
+    assert (out / "result.json").read_text() == "[]"
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no staging folder left
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    with pytest.raises(DesignError, match="refusing to replace"), staged_directory(mine, "m"):
+        pass
+    assert (mine / "thesis.tex").read_text() == "precious"
