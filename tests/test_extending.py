@@ -170,7 +170,7 @@ def test_a_two_generation_tune(design):
         bounds=da.default_bounds(design.system),
     )
     result = da.tune(problem, optimizer="ep", seed=4, generations=2, n_parents=8, n_offspring=2)
-    assert len(result.history) == 2
+    assert len(result.optimization.history) == 2
     assert result.design.system.compensator.kind == "saturated-p"
     assert 1e-3 <= result.params[6] <= 1e3
     assert np.isfinite(result.fitness) and result.fitness > 0

@@ -6,7 +6,7 @@ import pytest
 from dualaxis.compensators import NeuralCompensator
 from dualaxis.errors import DesignError
 from dualaxis.fitness import Fitness, Specification, evaluate_fitness, penalty
-from dualaxis.metrics import evaluate
+from dualaxis.metrics import response_metrics as evaluate
 from dualaxis.plants import PRESETS
 from dualaxis.scenarios import StepScenario
 from dualaxis.simulation import simulate_reference as simulate

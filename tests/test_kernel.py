@@ -3,7 +3,7 @@
 The reference :func:`dualaxis.simulation.simulate_reference` is the specification: every
 signal of :func:`dualaxis.simulation.simulate_compiled` must agree with it to 1e-9 of that
 signal's largest magnitude (per candidate), in every configuration the reference covers,
-and :func:`dualaxis.simulation.metrics_compiled` must agree with ``metrics.evaluate`` of the
+and :func:`dualaxis.simulation.metrics_compiled` must agree with ``metrics.response_metrics`` of the
 reference run. The linear loop without compensator is also checked against
 ``control.forced_response`` of the closed-loop transfer function built independently.
 """
@@ -23,7 +23,7 @@ from dualaxis.compensators.fast_tanh import fast_tanh
 from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
-from dualaxis.metrics import evaluate
+from dualaxis.metrics import response_metrics as evaluate
 from dualaxis.plants import PRESETS, Plant
 from dualaxis.scenarios import StepScenario, TrajectoryScenario
 from dualaxis.simulation import (

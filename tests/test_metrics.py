@@ -16,7 +16,7 @@ from dualaxis.metrics import (
     axis_step_metrics,
     contour_stats,
     cross_covariance,
-    evaluate,
+    response_metrics,
     step_info,
 )
 from dualaxis.plants import PRESETS
@@ -294,9 +294,8 @@ def test_evaluate_and_to_dict_on_a_simulated_step():
     gains[1, 0] *= 0.5
     scenario = StepScenario(angle_deg=0.0, amplitude=0.01, duration=0.5)
     result = simulate(system, gains, scenario)
-    m = evaluate(result, scenario.targets)
+    m = response_metrics(result, scenario.targets)
     assert isinstance(m, Metrics) and m.batch_size == 2
-    assert Metrics.evaluate(result, scenario.targets).to_dict(1) == m.to_dict(1)
     assert m.x.commanded.tolist() == [True, True]
     assert m.y.commanded.tolist() == [False, False]
     np.testing.assert_allclose(

@@ -3,13 +3,145 @@
 The method of Jan, Lin, Huang & Hwang (2008): two PID axis loops plus a cross-coupling
 compensator acting on the contour error, certified by small-gain conditions and tuned
 by an evolutionary algorithm. Units are SI throughout (m, s, rad, V).
+
+One namespace, in the style of python-control::
+
+    import dualaxis as da
+
+    d = da.load_design("examples/paper-15deg.toml")
+    ev = da.evaluate(d)                        # Evaluation: simulation, metrics, certificate
+    res = da.simulate(d.system, d.params, d.scenario)      # SimulationResult
+    cert = da.certify(d.system, d.params, d.scenario.theta)  # Certificate
+    problem = da.TuningProblem.paper(angle_deg=15.0, compensator="neural")
+    tuned = da.tune(problem, seed=1)            # TuneResult
+
+Every result object has ``to_dict()`` (strict-JSON-ready). See ``docs/architecture.md``.
 """
 
 from __future__ import annotations
 
+import importlib
 from importlib.metadata import PackageNotFoundError, version
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers; at run time see __getattr__
+    from .compensators import Compensator, NeuralCompensator, NoCompensator, PIDCompensator, make_compensator, register
+    from .controllers import PIDStructure
+    from .errors import DesignError
+    from .evaluation import Evaluation, certify_design, evaluate
+    from .fitness import Fitness, Specification
+    from .io.design import Design, load_design, save_design
+    from .metrics import Metrics, response_metrics, step_info
+    from .pipeline import BaselineComparison, tune_with_baseline
+    from .plants import Plant
+    from .scenarios import StepScenario, TrajectoryScenario
+    from .simulation import SimulationResult, simulate, simulate_metrics
+    from .stability import Certificate, certify, hinf_norm, nominal_stability
+    from .system import DualAxisSystem
+    from .tuning import AngleResult, GainSchedule, TuneResult, TuningProblem, default_bounds, tune, tune_schedule
 
 try:
     __version__ = version("dualaxis")
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0"
+
+# The public names and the module of each. They load on first use (PEP 562), so that
+# ``import dualaxis`` -- and every CLI start -- does not pay for numba, scipy and
+# matplotlib until a name that needs them is touched.
+_LAZY = {
+    "Compensator": "compensators",
+    "NeuralCompensator": "compensators",
+    "NoCompensator": "compensators",
+    "PIDCompensator": "compensators",
+    "make_compensator": "compensators",
+    "register": "compensators",
+    "PIDStructure": "controllers",
+    "DesignError": "errors",
+    "Evaluation": "evaluation",
+    "certify_design": "evaluation",
+    "evaluate": "evaluation",
+    "Fitness": "fitness",
+    "Specification": "fitness",
+    "Design": "io.design",
+    "load_design": "io.design",
+    "save_design": "io.design",
+    "Metrics": "metrics",
+    "response_metrics": "metrics",
+    "step_info": "metrics",
+    "BaselineComparison": "pipeline",
+    "tune_with_baseline": "pipeline",
+    "Plant": "plants",
+    "StepScenario": "scenarios",
+    "TrajectoryScenario": "scenarios",
+    "SimulationResult": "simulation",
+    "simulate": "simulation",
+    "simulate_metrics": "simulation",
+    "Certificate": "stability",
+    "certify": "stability",
+    "hinf_norm": "stability",
+    "nominal_stability": "stability",
+    "DualAxisSystem": "system",
+    "AngleResult": "tuning",
+    "GainSchedule": "tuning",
+    "TuneResult": "tuning",
+    "TuningProblem": "tuning",
+    "default_bounds": "tuning",
+    "tune": "tuning",
+    "tune_schedule": "tuning",
+}
+
+__all__ = [
+    "AngleResult",
+    "BaselineComparison",
+    "Certificate",
+    "Compensator",
+    "Design",
+    "DesignError",
+    "DualAxisSystem",
+    "Evaluation",
+    "Fitness",
+    "GainSchedule",
+    "Metrics",
+    "NeuralCompensator",
+    "NoCompensator",
+    "PIDCompensator",
+    "PIDStructure",
+    "Plant",
+    "SimulationResult",
+    "Specification",
+    "StepScenario",
+    "TrajectoryScenario",
+    "TuneResult",
+    "TuningProblem",
+    "__version__",
+    "certify",
+    "certify_design",
+    "default_bounds",
+    "evaluate",
+    "hinf_norm",
+    "load_design",
+    "make_compensator",
+    "nominal_stability",
+    "register",
+    "response_metrics",
+    "save_design",
+    "simulate",
+    "simulate_metrics",
+    "step_info",
+    "tune",
+    "tune_schedule",
+    "tune_with_baseline",
+]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'dualaxis' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

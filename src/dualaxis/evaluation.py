@@ -1,24 +1,29 @@
-"""Evaluate one design end to end: simulate, measure, certify — the engine behind
-``dualaxis evaluate`` and ``dualaxis certify``.
+"""Evaluate one design end to end: simulate, measure, certify.
+
+:func:`evaluate` and :func:`certify_design` are the engine behind ``dualaxis evaluate``
+and ``dualaxis certify``; they return result objects (:class:`Evaluation`,
+:class:`~dualaxis.stability.Certificate`) whose ``to_dict()`` is the JSON those
+commands print.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
-from .design import Design
 from .errors import DesignError
-from .metrics import contour_stats
-from .metrics import evaluate as evaluate_metrics
+from .io.design import Design
+from .metrics import Metrics, contour_stats, response_metrics
 from .scenarios import StepScenario
-from .simulation import simulate_reference as simulate
-from .stability import certify
-from .system import DualAxisSystem
+from .simulation import SimulationResult, simulate_reference
+from .stability import Certificate, certify
 
-__all__ = ["certify_design", "evaluate_design", "scenario_angles"]
+__all__ = ["Evaluation", "certify_design", "evaluate", "scenario_angles"]
 
 
-def scenario_angles(scenario, sample_time: float) -> np.ndarray | float:
+def scenario_angles(scenario: Any, sample_time: float) -> np.ndarray | float:
     """The contour angle(s) a certificate must cover: one angle for a step, all sampled
     tangent angles for a trajectory (rad)."""
     if isinstance(scenario, StepScenario):
@@ -26,19 +31,62 @@ def scenario_angles(scenario, sample_time: float) -> np.ndarray | float:
     return scenario.sample(sample_time).theta
 
 
-def certify_design(design: Design) -> dict:
-    """The stability report of a design as a JSON-ready dict."""
+def certify_design(design: Design) -> Certificate:
+    """The stability certificate of a design, over every angle its scenario visits."""
     theta = scenario_angles(design.scenario, design.system.sample_time)
     with np.errstate(all="ignore"):  # huge or unstable gains: the report says so, not numpy
-        cert = certify(design.system, design.params_2d, theta)
-    return cert.to_dict(0)
+        return certify(design.system, design.params_2d, theta)
 
 
-def _require_nominal(system: DualAxisSystem, stability: dict) -> None:
+@dataclass(frozen=True)
+class Evaluation:
+    """One design simulated on its scenario, measured and certified.
+
+    Attributes
+    ----------
+    design : the evaluated design
+    simulation : its time series (one candidate)
+    metrics : step and Eq. 1 contour metrics (one candidate)
+    certificate : the stability certificate over the scenario's angles
+    true_contour_error : ``{"max", "rms", "iae"}`` of the nearest-point distance to the
+        path (m, m, m s), for a trajectory with a path; else ``None``
+    """
+
+    design: Design
+    simulation: SimulationResult
+    metrics: Metrics
+    certificate: Certificate
+    true_contour_error: dict[str, float] | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready: platform, sample time, scenario, metrics, stability (and the true
+        contour error where there is a path)."""
+        system = self.design.system
+        out = {
+            "platform": {
+                "x": {**system.plant_x.as_dict(), "unit": system.plant_x.unit},
+                "y": {**system.plant_y.as_dict(), "unit": system.plant_y.unit},
+                "preset": self.design.platform,
+            },
+            "sample_time": system.sample_time,
+            "scenario": self.design.scenario.as_dict(),
+            **self.metrics.to_dict(0),
+            "stability": self.certificate.to_dict(0),
+        }
+        if self.true_contour_error is not None:
+            out["true_contour_error"] = dict(self.true_contour_error)
+        return out
+
+
+def _require_nominal(design: Design, certificate: Certificate) -> None:
+    system = design.system
     bad = [
         (name, plant.name)
-        for name, plant in (("x", system.plant_x), ("y", system.plant_y))
-        if not stability[f"nominal_stable_{name}"]
+        for name, plant, ok in (
+            ("x", system.plant_x, certificate.nominal_stable_x[0]),
+            ("y", system.plant_y, certificate.nominal_stable_y[0]),
+        )
+        if not ok
     ]
     if bad:
         axes = ", ".join(f"{slot} ({label})" for slot, label in bad)
@@ -48,37 +96,27 @@ def _require_nominal(system: DualAxisSystem, stability: dict) -> None:
         )
 
 
-def evaluate_design(design: Design) -> dict:
-    """Simulate ``design`` on its scenario and return metrics and certificate (JSON-ready).
+def evaluate(design: Design) -> Evaluation:
+    """Simulate ``design`` on its scenario, measure it and certify it.
 
-    Raises :class:`DesignError` if a nominal axis loop is unstable.
+    Raises :class:`DesignError` if a nominal axis loop is unstable or the simulation
+    diverges.
     """
     system = design.system
-    stability = certify_design(design)
-    _require_nominal(system, stability)
+    certificate = certify_design(design)
+    _require_nominal(design, certificate)
     with np.errstate(all="ignore"):
-        result = simulate(system, design.params_2d, design.scenario)
+        result = simulate_reference(system, design.params_2d, design.scenario)
     if not np.all(np.isfinite(result.x)) or not np.all(np.isfinite(result.y)):
         raise DesignError("the simulation diverged (non-finite positions); check gains and limits")
     if isinstance(design.scenario, StepScenario):
         targets = design.scenario.targets
     else:
         targets = (float(result.reference.x[-1]), float(result.reference.y[-1]))
-    metrics = evaluate_metrics(result, targets).to_dict(0)
-    out = {
-        "platform": {
-            "x": {**system.plant_x.as_dict(), "unit": system.plant_x.unit},
-            "y": {**system.plant_y.as_dict(), "unit": system.plant_y.unit},
-            "preset": design.platform,
-        },
-        "sample_time": system.sample_time,
-        "scenario": design.scenario.as_dict(),
-        **metrics,
-        "stability": stability,
-    }
+    true_error = None
     path = getattr(design.scenario, "path", None)
     if path is not None:
         dist = path.distance(result.x[0], result.y[0])
         stats = contour_stats(result.t, dist)  # same definitions as the Eq. 1 statistics
-        out["true_contour_error"] = {k: float(stats[k]) for k in ("max", "rms", "iae")}
-    return out
+        true_error = {k: float(stats[k]) for k in ("max", "rms", "iae")}
+    return Evaluation(design, result, response_metrics(result, targets), certificate, true_error)

@@ -252,7 +252,7 @@ def evaluate_fitness(
     fitness
         Weights and penalty settings (paper defaults).
     engine
-        Simulation engine (see :func:`dualaxis.kernel.run_metrics`).
+        Simulation engine (see :func:`dualaxis.simulation.simulate_metrics`).
     certificate
         Compute the certificate (``g1..g3`` for the penalty). ``False`` is the tuner's fast
         path when the penalty is known to be 1 — no compensator, or candidates already
@@ -291,7 +291,7 @@ def _evaluate(system, p, scenario, fit, engine, with_certificate) -> FitnessResu
             if fit.uncommanded == "hold":
                 continue
             own = StepScenario(own_angle, scenario.amplitude, scenario.duration)
-            ax = getattr(run_metrics(system, p, own, engine=engine), name)
+            ax = getattr(simulate_metrics(system, p, own, engine=engine), name)
             err = err + ax.steady_state_error / tol
         rise = np.where(np.isfinite(ax.rise_time), ax.rise_time, 2.0 * tf)
         tr = tr + rise / fit.spec.rise_time

@@ -45,13 +45,13 @@ Contour and coupling metrics
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import trapezoid
 
 from .errors import DesignError
+from .io.jsonio import finite_or_none
 
 __all__ = [
     "STEP_INFO_KEYS",
@@ -60,7 +60,7 @@ __all__ = [
     "axis_step_metrics",
     "contour_stats",
     "cross_covariance",
-    "evaluate",
+    "response_metrics",
     "step_info",
 ]
 
@@ -240,7 +240,7 @@ class AxisMetrics:
     def to_dict(self, i: int = 0) -> dict:
         """Plain-python values of candidate ``i``; non-finite floats become ``None``."""
         out: dict = {
-            name: _jsonable(getattr(self, name)[i])
+            name: finite_or_none(getattr(self, name)[i])
             for name in (
                 "rise_time",
                 "settling_time",
@@ -356,23 +356,18 @@ class Metrics:
     def batch_size(self) -> int:
         return int(self.cross_covariance.shape[0])
 
-    @classmethod
-    def evaluate(cls, result, targets: tuple[float, float]) -> Metrics:
-        """Same as the module-level :func:`evaluate`."""
-        return evaluate(result, targets)
-
     def to_dict(self, i: int = 0) -> dict:
         """JSON-ready plain-python metrics of candidate ``i``; non-finite values are ``None``."""
         if not -self.batch_size <= i < self.batch_size:
             raise DesignError(f"candidate index {i} out of range for a batch of {self.batch_size}")
         return {
             "axes": {"x": self.x.to_dict(i), "y": self.y.to_dict(i)},
-            "cross_covariance": _jsonable(self.cross_covariance[i]),
-            "contour_error": {k: _jsonable(self.contour[k][i]) for k in ("max", "rms", "iae")},
+            "cross_covariance": finite_or_none(self.cross_covariance[i]),
+            "contour_error": {k: finite_or_none(self.contour[k][i]) for k in ("max", "rms", "iae")},
         }
 
 
-def evaluate(result, targets: tuple[float, float]) -> Metrics:
+def response_metrics(result, targets: tuple[float, float]) -> Metrics:
     """Metrics of a :class:`~dualaxis.simulation.SimulationResult` of a step move.
 
     Parameters
@@ -392,8 +387,3 @@ def evaluate(result, targets: tuple[float, float]) -> Metrics:
             k: np.atleast_1d(v) for k, v in contour_stats(result.t, result.contour_error).items()
         },
     )
-
-
-def _jsonable(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import DesignError
-from ..metrics import Metrics, evaluate
+from ..metrics import Metrics, response_metrics
 from ..system import DualAxisSystem
 from .kernel import kernel_supports, metrics_compiled, simulate_compiled, step_targets
 from .reference import simulate_reference
@@ -69,10 +69,10 @@ def simulate_metrics(
     scheduled_gains: Any = None,
 ) -> Metrics:
     """Step and contour metrics of ``B`` candidates: the one-pass compiled metrics, or
-    ``metrics.evaluate`` of the reference simulation (``engine="numpy"``, or ``"auto"``
+    ``metrics.response_metrics`` of the reference simulation (``engine="numpy"``, or ``"auto"``
     where the kernel does not apply). ``targets`` are the commanded final positions (m),
     by default the step scenario's."""
     if resolve_engine(system, engine) == "kernel":
         return metrics_compiled(system, params, scenario, targets, scheduled_gains=scheduled_gains)
     result = simulate_reference(system, params, scenario, scheduled_gains=scheduled_gains)
-    return evaluate(result, step_targets(scenario, targets))
+    return response_metrics(result, step_targets(scenario, targets))

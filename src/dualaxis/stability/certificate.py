@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..io.jsonio import finite_or_none
 from ..system import DualAxisSystem
 from .coupling import LoopContext
 from .domains import MIN_DECAY, check_domain
@@ -87,8 +88,7 @@ class Certificate:
             if x.dtype == bool:
                 out[f.name] = bool(x)
             else:
-                x = float(x)
-                out[f.name] = x if math.isfinite(x) else None
+                out[f.name] = finite_or_none(x)
         return out
 
 

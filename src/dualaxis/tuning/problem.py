@@ -9,7 +9,7 @@ import numpy as np
 
 from ..compensators import Compensator, make_compensator
 from ..controllers import PIDStructure
-from ..design import Design
+from ..io.design import Design
 from ..errors import DesignError
 from ..fitness import Fitness, FitnessResult, evaluate_fitness
 from ..optim import Bounds, reflect_unit

@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from ..design import Design
+from ..io.design import Design
+from ..io.jsonio import finite_or_none
 from ..fitness import FitnessResult
 from ..optim import OptimizationResult
 from .problem import TuningProblem
@@ -31,12 +32,6 @@ def package_versions() -> dict[str, str]:
         except PackageNotFoundError:
             out[pkg] = "not installed"
     return out
-
-
-def finite_or_none(v: Any) -> float | None:
-    """``float(v)``, or ``None`` if it is not finite: strict JSON has no inf/NaN."""
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 @dataclass(frozen=True)

@@ -15,11 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from ..design import atomic_write_text
+from ..io.atomic import atomic_write_text
+from ..io.jsonio import dumps, finite_or_none
 from ..errors import DesignError
 from ..fitness import Fitness
 from .problem import TuningProblem
-from .result import finite_or_none, package_versions
+from .result import package_versions
 from .tune import optimizer_settings, tune
 
 __all__ = ["AngleResult", "GainSchedule", "parse_angles", "tune_schedule"]
@@ -83,7 +84,7 @@ class GainSchedule:
 
     def to_json(self, path: str | FilePath) -> None:
         """Write :meth:`to_dict` as JSON to ``path`` (atomically)."""
-        atomic_write_text(path, json.dumps(self.to_dict(), indent=2))
+        atomic_write_text(path, dumps(self.to_dict()))
 
     @staticmethod
     def from_json(path: str | FilePath) -> GainSchedule:

@@ -17,7 +17,8 @@ from ...metrics import Metrics
 from ...scenarios import StepScenario
 from ...simulation import SimulationResult
 from ...stability import nominal_stable
-from ..common import Progress, Settings, _no_progress, jsonable
+from ...io.jsonio import to_jsonable
+from ..common import Progress, Settings, _no_progress
 from ..paper import SPEC_XY, TABLE1
 from ..systems import characteristic_polynomials, xy_system
 
@@ -301,7 +302,7 @@ def case1_data(
 ) -> dict:
     """Case 1's entry of ``data.json``: the printed check, the scan's ranges, our schedule
     and the tuning records."""
-    return jsonable(
+    return to_jsonable(
         {
             "printed_check": printed,
             "scale_scan": [{k: v for k, v in r.items() if k in _SCAN_KEYS} for r in scan],

@@ -13,8 +13,9 @@ from ...simulation import simulate
 from ...scenarios import StepScenario
 from ...simulation import SimulationResult
 from ...system import DualAxisSystem
+from ...io.jsonio import to_jsonable
 from ..case1.measure import UNIT_FACTOR
-from ..common import Progress, Settings, _no_progress, jsonable, seeds_for, tune_with_progress
+from ..common import Progress, Settings, _no_progress, seeds_for, tune_with_progress
 from ..paper import TABLE1
 from ..systems import xy_system
 
@@ -197,7 +198,7 @@ def measure_designs(
 def case2_data(designs: dict[str, Design], values: dict, res2: TuneResult) -> dict:
     """Case 2's entry of ``data.json``: the designs' parameters, their measures and the
     tuning record (without the package versions, which ``summary.json`` has)."""
-    return jsonable(
+    return to_jsonable(
         {
             "designs": {k: np.asarray(p, float).tolist() for k, (_, p) in designs.items()},
             "values": values,

@@ -11,13 +11,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ...contour import Path
-from ...design import arc_scenario
+from ...io.design import arc_scenario
 from ...metrics import contour_stats
 from ...scenarios import Reference, TrajectoryScenario
 from ...simulation import simulate_reference as simulate
 from ...stability import certify
 from ...system import DualAxisSystem
-from ..common import Progress, Settings, _no_progress, jsonable, path_of
+from ...io.jsonio import to_jsonable
+from ..common import Progress, Settings, _no_progress, path_of
 from ..systems import xy_system
 
 if TYPE_CHECKING:
@@ -259,7 +260,7 @@ def measure_tracking(
 def case3_data(m: Tracking) -> dict:
     """Case 3's entry of ``data.json``: the curve, the schedule, every run's statistics,
     the sweep and the certificates (no time series)."""
-    return jsonable(
+    return to_jsonable(
         {
             "curve": m.scenario.as_dict(),
             "schedule": m.schedule.to_dict(),

@@ -24,7 +24,8 @@ from ...metrics import contour_stats
 from ...scenarios import StepScenario
 from ...stability import certify
 from ...system import DualAxisSystem
-from ..common import Settings, jsonable, path_of
+from ...io.jsonio import to_jsonable
+from ..common import Settings, path_of
 from ..paper import CASE4_CHAR_POLY, CASE4_GAINS, SPEC_POLISHER
 from ..systems import characteristic_polynomials, xy_system
 
@@ -284,7 +285,7 @@ def case4_data(m: Case4Measurements) -> dict:
     """Case 4's entry of ``data.json`` (no time series; tuning records without the
     package versions, which ``summary.json`` has)."""
     t = m.tuning
-    return jsonable(
+    return to_jsonable(
         {
             "form": m.form,
             "forms": m.forms,

@@ -21,7 +21,7 @@ Entry points
     Full time series, a :class:`~dualaxis.simulation.SimulationResult` like the reference.
 :func:`metrics_compiled`
     A metrics-only pass that stores no time series and returns the same
-    :class:`~dualaxis.metrics.Metrics` as ``metrics.evaluate(simulate_reference(...))``.
+    :class:`~dualaxis.metrics.Metrics` as ``metrics.response_metrics(simulate_reference(...))``.
 
 Every configuration the reference simulates is compiled: any strictly proper plant order
 per axis (second-order axes take a scalar fast path), the three PID forms or any
@@ -203,7 +203,7 @@ def metrics_compiled(
 ) -> Metrics:
     """Step and contour metrics of ``B`` candidates without storing the time series.
 
-    Equivalent to ``metrics.evaluate(simulate_reference(...), targets)`` — the same
+    Equivalent to ``metrics.response_metrics(simulate_reference(...), targets)`` — the same
     :class:`~dualaxis.metrics.Metrics` with the same definitions (10 %/90 % and 2 %-band
     exit times interpolated between samples, relative to the *commanded* target; NaN
     rise/settling/overshoot for an uncommanded axis; trapezoid integrals) — computed in

@@ -1,7 +1,7 @@
 """The metrics stage of the compiled loop: step and contour metrics accumulated in the pass.
 
 Instead of storing time series, the metrics pass keeps, per candidate, what
-:func:`dualaxis.metrics.evaluate` would compute from them: the first 10 % / 90 %
+:func:`dualaxis.metrics.response_metrics` would compute from them: the first 10 % / 90 %
 crossings and the last exit from the 2 % band (interpolated as
 :func:`dualaxis.metrics.step_info`), the peaks with NaN as sticky as ``np.max``, and the
 trapezoid integrals of the outputs, of ``x y`` and of the contour error. Memory is

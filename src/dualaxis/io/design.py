@@ -37,18 +37,18 @@ from typing import Any
 
 import numpy as np
 
-from .compensators import Compensator, NeuralCompensator, NoCompensator, PIDCompensator
-from .contour import Path
-from .controllers import FORMS, PIDStructure
-from .errors import DesignError
-from .plants import PRESETS, Plant
-from .scenarios import StepScenario, TrajectoryScenario, tangent_angle
-from .system import DualAxisSystem
+from ..compensators import KINDS, Compensator, compensator_class
+from ..contour import Path
+from ..controllers import FORMS, PIDStructure
+from ..errors import DesignError
+from ..plants import PRESETS, Plant
+from ..scenarios import StepScenario, TrajectoryScenario, tangent_angle
+from ..system import DualAxisSystem
+from .atomic import atomic_write_text
 
 __all__ = [
     "Design",
     "arc_scenario",
-    "atomic_write_text",
     "design_to_dict",
     "load_design",
     "parse_design",
@@ -73,7 +73,7 @@ class Design:
 # ----------------------------------------------------------------------------- helpers
 
 
-class _Table:
+class Table:
     """A TOML table under a dotted name, whose keys are consumed and checked."""
 
     def __init__(self, data: Any, name: str):
@@ -146,12 +146,16 @@ class _Table:
             raise DesignError(f"{self._key(key)} must contain only finite numbers")
         return rows
 
-    def table(self, key: str, default: Any = ...) -> _Table:
+    def has(self, key: str) -> bool:
+        """Whether ``key`` is present (and not yet consumed)."""
+        return key in self.data
+
+    def table(self, key: str, default: Any = ...) -> Table:
         if key not in self.data:
             if default is ...:
                 raise DesignError(f"[{self._key(key)}] is missing")
-            return _Table(default, self._key(key))
-        return _Table(self.data.pop(key), self._key(key))
+            return Table(default, self._key(key))
+        return Table(self.data.pop(key), self._key(key))
 
     def finish(self) -> None:
         if self.data:
@@ -162,7 +166,7 @@ class _Table:
 # ----------------------------------------------------------------------------- parsing
 
 
-def _parse_plant(t: _Table, default_name: str) -> Plant:
+def _parse_plant(t: Table, default_name: str) -> Plant:
     num = t.numbers("num")
     den = t.numbers("den")
     name = t.string("name", default_name)
@@ -171,7 +175,7 @@ def _parse_plant(t: _Table, default_name: str) -> Plant:
     return Plant(tuple(num), tuple(den), name=name, unit=unit)
 
 
-def _parse_controller(t: _Table) -> tuple[PIDStructure, list[float]]:
+def _parse_controller(t: Table) -> tuple[PIDStructure, list[float]]:
     gains = [t.number(k, nonneg=True) for k in ("kp", "ki", "kd")]
     form = t.string("form", "parallel", choices=tuple(FORMS))
     n = t.number("N", math.inf, positive=True, allow_inf=True)
@@ -182,36 +186,10 @@ def _parse_controller(t: _Table) -> tuple[PIDStructure, list[float]]:
     return PIDStructure(form=form, derivative_filter=n, output_limit=u_max, b=b, c=c), gains
 
 
-def _parse_compensator(t: _Table) -> tuple[Compensator, list[float]]:
-    kind = t.string("kind", "none", choices=("none", "pid", "neural"))
-    if kind == "none":
-        t.finish()
-        return NoCompensator(), []
-    if kind == "pid":
-        gains = [t.number(k) for k in ("kp", "ki", "kd")]
-        n = t.number("N", math.inf, positive=True, allow_inf=True)
-        t.finish()
-        return PIDCompensator(derivative_filter=n), gains
-    w1 = t.matrix("w1")
-    if not all(len(r) == 2 for r in w1):
-        raise DesignError(
-            f"{t.name}.w1 must have 2 columns (inputs eps, D eps), one row per neuron"
-        )
-    hidden = len(w1)
-    if "hidden" in t.data and t.number("hidden") != hidden:
-        raise DesignError(f"{t.name}.hidden does not match the {hidden} rows of {t.name}.w1")
-    w2 = t.numbers("w2")
-    if len(w2) != hidden:
-        raise DesignError(f"{t.name}.w2 must have {hidden} entries (one per hidden neuron)")
-    bias = t.number("bias", 0.0)
-    comp = NeuralCompensator(
-        hidden=hidden,
-        lam=t.number("lambda", 1.0, positive=True),
-        beta=t.number("beta", 2.0, positive=True),
-        derivative_filter=t.number("N", 100.0, positive=True, allow_inf=True),
-    )
-    t.finish()
-    return comp, [*(e for r in w1 for e in r), *w2, bias]
+def _parse_compensator(t: Table) -> tuple[Compensator, list[float]]:
+    """``[compensator]``: its ``kind`` picks the registered class, which reads its own keys."""
+    kind = t.string("kind", "none", choices=tuple(KINDS))
+    return compensator_class(kind).from_table(t)
 
 
 def arc_scenario(
@@ -309,8 +287,9 @@ def _points_scenario(file: FilePath, base: FilePath | None) -> TrajectoryScenari
     )
 
 
-def _parse_scenario(t: _Table, base: FilePath | None):
+def _parse_scenario(t: Table, base: FilePath | None) -> StepScenario | TrajectoryScenario:
     kind = t.string("kind", "step", choices=("step", "arc", "points"))
+    sc: StepScenario | TrajectoryScenario
     if kind == "step":
         sc = StepScenario(
             angle_deg=t.number("angle_deg", 15.0),
@@ -333,7 +312,7 @@ def _parse_scenario(t: _Table, base: FilePath | None):
 
 def parse_design(data: dict, *, base_dir: FilePath | None = None) -> Design:
     """Build a :class:`Design` from an already-parsed TOML mapping."""
-    top = _Table(data, "")
+    top = Table(data, "")
     platform = top.data.pop("platform", None)
     if platform is None:
         raise DesignError("platform is missing: a preset name or [platform.x] and [platform.y]")
@@ -347,7 +326,7 @@ def parse_design(data: dict, *, base_dir: FilePath | None = None) -> Design:
         preset = platform
         plant_x, plant_y = PRESETS[platform]
     else:
-        pt = _Table(platform, "platform")
+        pt = Table(platform, "platform")
         plant_x = _parse_plant(pt.table("x"), "X")
         plant_y = _parse_plant(pt.table("y"), "Y")
         pt.finish()
@@ -409,15 +388,6 @@ def design_to_dict(design: Design) -> dict:
     out["compensator"] = s.compensator.as_dict(p[6:][None, :] if s.compensator.n_params else None)
     out["scenario"] = design.scenario.as_dict()
     return out
-
-
-def atomic_write_text(path: str | FilePath, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename, so a failure
-    never leaves a half-written file."""
-    target = FilePath(path)
-    tmp = target.with_name(target.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(target)
 
 
 def save_design(design: Design, path: str | FilePath) -> None:

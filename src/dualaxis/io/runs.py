@@ -1,0 +1,79 @@
+"""Run directories: what ``dualaxis tune`` and ``dualaxis schedule`` write, atomically.
+
+Everything is first written into a hidden temporary folder beside the target and moved
+into place only when complete (:func:`dualaxis.io.atomic.staged_directory`), so an
+interrupted or failed run never leaves a half-written result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..simulation import simulate as simulate_run
+from .atomic import staged_directory
+from .design import save_design
+from .figures import (
+    contour_error_figure,
+    fitness_history_figure,
+    save_png,
+    schedule_figure,
+    step_response_figure,
+)
+from .jsonio import dumps
+
+if TYPE_CHECKING:
+    from ..tuning import AngleResult
+
+__all__ = [
+    "write_schedule_run",
+    "write_tune_run",
+]
+
+
+def write_tune_run(out: Path, runs: dict) -> dict:
+    """Write a tuning run: for the main result (the last of ``runs``, ``{name: TuneResult}``)
+    ``design.toml`` and ``result.json`` in ``out``; for each earlier one (a baseline) the
+    same in ``out/<name>/``; figures of all of them side by side. Returns the main
+    result's dict."""
+    names = list(runs)
+    main = names[-1]
+    dicts = {n: runs[n].to_dict() for n in names}
+    if len(names) > 1:
+        dicts[main]["compared_with"] = {
+            n: {"dir": n, "contour_error": dicts[n]["contour_error"]} for n in names[:-1]
+        }
+    sims = {}
+    for n, r in runs.items():
+        with np.errstate(all="ignore"):
+            sims[n] = simulate_run(r.problem.system, r.params[None, :], r.problem.scenario)
+    with staged_directory(out, "result.json") as tmp:
+        for n, r in runs.items():
+            d = tmp if n == main else tmp / n
+            d.mkdir(exist_ok=True)
+            save_design(r.design, d / "design.toml")
+            (d / "result.json").write_text(dumps(dicts[n]) + "\n", encoding="utf-8")
+        r = runs[main]
+        spec = r.problem.fitness.spec
+        s = r.problem.system
+        save_png(step_response_figure(sims, "x", spec, s.plant_x.name), tmp / "step_x.png")
+        save_png(step_response_figure(sims, "y", spec, s.plant_y.name), tmp / "step_y.png")
+        save_png(contour_error_figure(sims), tmp / "contour_error.png")
+        save_png(
+            fitness_history_figure({n: dicts[n]["history"] for n in names}), tmp / "fitness.png"
+        )
+    return dicts[main]
+
+
+def write_schedule_run(out: Path, schedule, results: Sequence[AngleResult]) -> None:
+    """Write ``table1.csv``, ``schedule.json``, ``results.json`` (per angle) and
+    ``schedule.png`` into ``out``."""
+    with staged_directory(out, "schedule.json") as tmp:
+        schedule.to_csv(tmp / "table1.csv")
+        schedule.to_json(tmp / "schedule.json")
+        rows = [r.to_dict() for r in results]
+        (tmp / "results.json").write_text(dumps(rows) + "\n", encoding="utf-8")
+        save_png(schedule_figure(schedule), tmp / "schedule.png")
