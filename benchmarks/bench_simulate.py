@@ -286,7 +286,10 @@ def main() -> None:
     if not args.quick:
         with tempfile.TemporaryDirectory() as tmp:
             imp, first, second = (
-                float(v) for v in fresh_process(FIRST_CALL, {"NUMBA_CACHE_DIR": tmp, "DUALAXIS_CACHE_DIR": tmp}).split()
+                float(v)
+                for v in fresh_process(
+                    FIRST_CALL, {"NUMBA_CACHE_DIR": tmp, "DUALAXIS_CACHE_DIR": tmp}
+                ).split()
             )
         print(
             f"  cold (empty cache):       import {imp:.2f}, first call {first:.2f} (compile), next {second * 1e3:.1f} ms"

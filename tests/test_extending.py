@@ -16,7 +16,7 @@ import pytest
 from numba import njit
 
 import dualaxis as da
-from dualaxis.compensators import CompiledStage, Compensator, register
+from dualaxis.compensators import Compensator, CompiledStage, register
 from dualaxis.errors import DesignError
 
 
@@ -159,7 +159,9 @@ def test_certificate_uses_the_compensators_terms(design):
     np.testing.assert_allclose(cert.gamma_eps, [0.1, 3.0, 1e4])
     # The default bound for a nonlinear compensator: gamma_eps (sin^2 |H_x| + cos^2 |H_y|).
     s2, c2 = math.sin(math.radians(30.0)) ** 2, math.cos(math.radians(30.0)) ** 2
-    np.testing.assert_allclose(cert.loop_gain, cert.gamma_eps * (s2 * cert.hinf_x + c2 * cert.hinf_y))
+    np.testing.assert_allclose(
+        cert.loop_gain, cert.gamma_eps * (s2 * cert.hinf_x + c2 * cert.hinf_y)
+    )
     assert cert.loop_certified[0] and not cert.loop_certified[2]
 
 

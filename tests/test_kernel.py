@@ -19,8 +19,8 @@ import control
 import numpy as np
 import pytest
 
-from dualaxis.compensators.fast_tanh import fast_tanh
 from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
+from dualaxis.compensators.fast_tanh import fast_tanh
 from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
 from dualaxis.metrics import response_metrics as evaluate

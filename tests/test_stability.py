@@ -26,9 +26,9 @@ from scipy.optimize import minimize_scalar
 from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
-from dualaxis.simulation import simulate as run_kernel
 from dualaxis.plants import PRESETS, Plant, discretize
 from dualaxis.scenarios import StepScenario
+from dualaxis.simulation import simulate as run_kernel
 from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.stability import (
     axis_loop,

@@ -25,7 +25,14 @@ from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers; at run time see __getattr__
-    from .compensators import Compensator, NeuralCompensator, NoCompensator, PIDCompensator, make_compensator, register
+    from .compensators import (
+        Compensator,
+        NeuralCompensator,
+        NoCompensator,
+        PIDCompensator,
+        make_compensator,
+        register,
+    )
     from .controllers import PIDStructure
     from .errors import DesignError
     from .evaluation import Evaluation, certify_design, evaluate
@@ -38,7 +45,15 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers; at run time see __get
     from .simulation import SimulationResult, simulate, simulate_metrics
     from .stability import Certificate, certify, hinf_norm, nominal_stability
     from .system import DualAxisSystem
-    from .tuning import AngleResult, GainSchedule, TuneResult, TuningProblem, default_bounds, tune, tune_schedule
+    from .tuning import (
+        AngleResult,
+        GainSchedule,
+        TuneResult,
+        TuningProblem,
+        default_bounds,
+        tune,
+        tune_schedule,
+    )
 
 try:
     __version__ = version("dualaxis")

@@ -203,6 +203,7 @@ class Path:
         return best
 
     def _curve_distance(self, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+        assert self.curve is not None  # only called for paths built from a curve
         cx, cy = self.curve(p)
         return np.hypot(np.asarray(cx, float) - q[:, 0], np.asarray(cy, float) - q[:, 1])
 

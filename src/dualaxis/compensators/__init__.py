@@ -13,7 +13,7 @@ Kinds
 
 from __future__ import annotations
 
-from .base import CompiledStage, Compensator, check_filter
+from .base import Compensator, CompiledStage, check_filter
 from .neural import NeuralCompensator
 from .none import NoCompensator
 from .pid import PIDCompensator
@@ -21,8 +21,8 @@ from .registry import KINDS, compensator_class, make_compensator, register
 
 __all__ = [
     "KINDS",
-    "CompiledStage",
     "Compensator",
+    "CompiledStage",
     "NeuralCompensator",
     "NoCompensator",
     "PIDCompensator",

@@ -33,7 +33,7 @@ from ..errors import DesignError
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from ..stability.coupling import LoopContext
 
-__all__ = ["CompiledStage", "Compensator", "check_filter"]
+__all__ = ["Compensator", "CompiledStage", "check_filter"]
 
 
 def check_filter(n: Any, what: str = "compensator derivative filter N") -> None:

@@ -24,7 +24,7 @@ from numba import njit
 
 from ..controllers import filtered_derivative
 from ..errors import DesignError
-from .base import CompiledStage, Compensator, check_filter
+from .base import Compensator, CompiledStage, check_filter
 from .fast_tanh import fast_tanh
 from .registry import register
 
@@ -37,6 +37,7 @@ __all__ = ["NeuralCompensator"]
 #: activation; W2 (V) sets the output. Effective gains up to ~100 V/m on eps, the order
 #: of the axis PIDs' kp: enough to matter, small enough to keep g1-g3 reachable.
 BOUNDS = {"w1": (-100.0, 100.0), "w1d": (-1.0, 1.0), "w2": (-1.0, 1.0), "bias": (-1.0, 1.0)}
+
 
 @njit(cache=True, inline="always")
 def _init(cp, cs, n):

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from .base import CompiledStage, Compensator
+from .base import Compensator, CompiledStage
 from .registry import register
 
 __all__ = ["NoCompensator"]

@@ -17,13 +17,14 @@ import numpy as np
 from numba import njit
 
 from ..controllers import filtered_derivative
-from .base import CompiledStage, Compensator, check_filter
+from .base import Compensator, CompiledStage, check_filter
 from .registry import register
 
 __all__ = ["PIDCompensator"]
 
 #: Default tuning box (log scale), containing the paper's Case 4 values.
 BOUNDS = {"kp": (1e-6, 1e2), "ki": (1e-7, 1e2), "kd": (1e-7, 1e1)}
+
 
 @njit(cache=True, inline="always")
 def _init(cp, cs, n):

@@ -10,7 +10,6 @@ coupled loop. See ``docs/stability.md``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np

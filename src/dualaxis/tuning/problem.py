@@ -9,9 +9,9 @@ import numpy as np
 
 from ..compensators import Compensator, make_compensator
 from ..controllers import PIDStructure
-from ..io.design import Design
 from ..errors import DesignError
 from ..fitness import Fitness, FitnessResult, evaluate_fitness
+from ..io.design import Design
 from ..optim import Bounds, reflect_unit
 from ..plants import platform_preset
 from ..scenarios import StepScenario

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import math
 import platform as _platform
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
+from ..fitness import FitnessResult
 from ..io.design import Design
 from ..io.jsonio import finite_or_none
-from ..fitness import FitnessResult
 from ..optim import OptimizationResult
 from .problem import TuningProblem
 

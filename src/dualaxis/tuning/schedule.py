@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from ..io.atomic import atomic_write_text
-from ..io.jsonio import dumps, finite_or_none
 from ..errors import DesignError
 from ..fitness import Fitness
+from ..io.atomic import atomic_write_text
+from ..io.jsonio import dumps, finite_or_none
 from .problem import TuningProblem
 from .result import package_versions
 from .tune import optimizer_settings, tune

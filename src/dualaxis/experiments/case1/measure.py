@@ -12,12 +12,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...controllers import FORMS
-from ...simulation import simulate, simulate_metrics
+from ...io.jsonio import to_jsonable
 from ...metrics import Metrics
 from ...scenarios import StepScenario
-from ...simulation import SimulationResult
+from ...simulation import SimulationResult, simulate, simulate_metrics
 from ...stability import nominal_stable
-from ...io.jsonio import to_jsonable
 from ..common import Progress, Settings, _no_progress
 from ..paper import SPEC_XY, TABLE1
 from ..systems import characteristic_polynomials, xy_system
@@ -226,12 +225,12 @@ def tune_table1(
     """
     # Imported here: dualaxis.tuning pulls in the optimisers, which importing the
     # experiments package for its data alone should not need.
-    from ...tuning import tune_schedule
+    from ...tuning import AngleResult, tune_schedule
 
     angles = settings.case1_angles if angles is None else tuple(angles)
     done = [0]
 
-    def tick(angle: float, result: dict) -> None:
+    def tick(angle: float, result: AngleResult) -> None:
         done[0] += 1
         progress("Case 1: tuning Table 1", done[0], len(angles))
 

@@ -9,11 +9,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ...fitness import Fitness, FitnessResult, evaluate_fitness
-from ...simulation import simulate
-from ...scenarios import StepScenario
-from ...simulation import SimulationResult
-from ...system import DualAxisSystem
 from ...io.jsonio import to_jsonable
+from ...scenarios import StepScenario
+from ...simulation import SimulationResult, simulate
+from ...system import DualAxisSystem
 from ..case1.measure import UNIT_FACTOR
 from ..common import Progress, Settings, _no_progress, seeds_for, tune_with_progress
 from ..paper import TABLE1

@@ -12,12 +12,12 @@ import numpy as np
 
 from ...contour import Path
 from ...io.design import arc_scenario
+from ...io.jsonio import to_jsonable
 from ...metrics import contour_stats
 from ...scenarios import Reference, TrajectoryScenario
 from ...simulation import simulate_reference as simulate
 from ...stability import certify
 from ...system import DualAxisSystem
-from ...io.jsonio import to_jsonable
 from ..common import Progress, Settings, _no_progress, path_of
 from ..systems import xy_system
 

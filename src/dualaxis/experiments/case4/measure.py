@@ -17,14 +17,14 @@ import numpy as np
 from ... import polisher
 from ...compensators import Compensator
 from ...controllers import FORMS
-from ...optim import OptimizationResult
 from ...fitness import Fitness, evaluate_fitness
-from ...simulation import simulate, simulate_metrics
+from ...io.jsonio import to_jsonable
 from ...metrics import contour_stats
+from ...optim import OptimizationResult
 from ...scenarios import StepScenario
+from ...simulation import simulate, simulate_metrics
 from ...stability import certify
 from ...system import DualAxisSystem
-from ...io.jsonio import to_jsonable
 from ..common import Settings, path_of
 from ..paper import CASE4_CHAR_POLY, CASE4_GAINS, SPEC_POLISHER
 from ..systems import characteristic_polynomials, xy_system

@@ -15,8 +15,8 @@ from ... import polisher
 from ...compensators import NeuralCompensator, PIDCompensator
 from ...errors import DesignError
 from ...optim import Bounds, OptimizationResult
-from ...simulation import simulate_metrics
 from ...scenarios import Reference, StepScenario
+from ...simulation import simulate_metrics
 from ...stability import certify
 from ...system import DualAxisSystem
 from ..common import Progress, Settings, _no_progress, seeds_for, tune_with_progress

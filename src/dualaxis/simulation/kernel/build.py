@@ -113,7 +113,8 @@ def kernel_for(stage: CompiledStage, kind: str) -> Any:
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
         spec.loader.exec_module(module)
-        module.compensator_init = stage.init
-        module.compensator_update = stage.update
+        # Bound before the first call, when numba compiles (or loads) the loop.
+        setattr(module, "compensator_init", stage.init)  # noqa: B010 - a dynamic module
+        setattr(module, "compensator_update", stage.update)  # noqa: B010
         _BUILT[key] = module.kernel
         return module.kernel

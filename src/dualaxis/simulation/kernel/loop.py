@@ -24,8 +24,8 @@ from dualaxis.simulation.kernel.metrics_pass import metrics_finish, metrics_init
 from dualaxis.simulation.kernel.stages import (
     errors,
     measure,
-    plant_update,
     pid_axis,
+    plant_update,
     record_series,
 )
 
@@ -66,7 +66,15 @@ def block(
     # Block-local copies, one row per quantity and one column per candidate. The shared
     # inputs are copied too: the stages take arrays, and reference counts on arrays that
     # both threads touch would bounce a cache line between the cores at every sample.
-    ax, bx, cx, ay, by, cy, ctrl = ax.copy(), bx.copy(), cx.copy(), ay.copy(), by.copy(), cy.copy(), ctrl.copy()
+    ax, bx, cx, ay, by, cy, ctrl = (
+        ax.copy(),
+        bx.copy(),
+        cx.copy(),
+        ay.copy(),
+        by.copy(),
+        cy.copy(),
+        ctrl.copy(),
+    )
     ctrl_x, ctrl_y = ctrl[0].copy(), ctrl[1].copy()
     gk = np.empty((6, n))
     for j in range(n):

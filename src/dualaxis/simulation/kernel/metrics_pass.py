@@ -33,8 +33,8 @@ _RISE_LO, _RISE_HI, _BAND = 0.1, 0.9, 0.02
 # Rows of the per-axis step-metric state ``ma[axis]``.
 _M_RPREV, _M_LO, _M_HI, _M_LAST, _M_DLAST, _M_DNEXT, _M_TLO, _M_THI, _M_RMAX = range(9)
 # Rows of the accumulator array ``acc``.
-(_SINT_X, _SINT_Y, _SINT_XY, _SEMAX, _SINT_E2, _SIAE, _PKX, _PKX_T, _PKY, _PKY_T, _XP, _YP) = (
-    range(12)
+(_SINT_X, _SINT_Y, _SINT_XY, _SEMAX, _SINT_E2, _SIAE, _PKX, _PKX_T, _PKY, _PKY_T, _XP, _YP) = range(
+    12
 )
 _N_ACC = 12
 
