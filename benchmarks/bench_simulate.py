@@ -243,7 +243,7 @@ def main() -> None:
     print("\nWhere the kernel's time goes (metrics only, ns per candidate-step)")
     kinds = {
         "none": NoCompensator(),
-        "pid": PIDCompensator(),
+        "pid": PIDCompensator(integral=True),
         "neural": NeuralCompensator(),
         "neural H=8": NeuralCompensator(hidden=8),
     }

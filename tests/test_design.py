@@ -101,6 +101,12 @@ def test_compensators_parse():
     d = parse(pid)
     assert isinstance(d.system.compensator, PIDCompensator)
     np.testing.assert_array_equal(d.params[6:], [0.06293, 0.0001, 0.00214])
+    assert d.system.compensator.integral  # a non-zero ki asks for integral action
+    # without ki (or with ki = 0): the PD cross-coupling controller, two parameters
+    for variant in (pid.replace("ki = 0.0001\n", ""), pid.replace("ki = 0.0001", "ki = 0.0")):
+        d = parse(variant)
+        assert not d.system.compensator.integral
+        np.testing.assert_array_equal(d.params[6:], [0.06293, 0.00214])
     neural = BASE.replace(
         'kind = "none"',
         'kind = "neural"\nw1 = [[1, 2], [3, 4], [5, 6]]\nw2 = [7, 8, 9]\nbias = 0.5\nN = 50.0',

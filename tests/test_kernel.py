@@ -57,8 +57,9 @@ PLANTS = {
 }
 COMPENSATORS = {
     "none": NoCompensator(),
-    "pid": PIDCompensator(),
-    "pid-N": PIDCompensator(derivative_filter=200.0),
+    "pid": PIDCompensator(integral=True),
+    "pid-N": PIDCompensator(derivative_filter=200.0, integral=True),
+    "pd": PIDCompensator(),
     "neural3": NeuralCompensator(hidden=3),
     "neural5": NeuralCompensator(hidden=5, lam=0.7, beta=3.0, derivative_filter=math.inf),
 }
@@ -111,6 +112,8 @@ def draw_params(system: DualAxisSystem, n: int, seed: int) -> np.ndarray:
         comp = system.compensator
         if isinstance(comp, PIDCompensator):
             c = scale * rng.uniform([0.0, 0.0, 0.0], [30.0, 300.0, 0.3])
+            if not comp.integral:
+                c = c[[0, 2]]
         elif isinstance(comp, NeuralCompensator):
             h = comp.hidden
             # An unfiltered derivative input is 1/h times the step of eps: keep it small.
@@ -152,6 +155,7 @@ CASES = [
     Case(n_filter=(math.inf, 90.0), form="pi-d", comp="pid-N"),
     # Other compensator settings.
     Case(comp="pid-N"),
+    Case(comp="pd"),
     Case(comp="neural5"),
     # Binding output limits (conditional-integration anti-windup).
     *(Case(limit=True, comp=c) for c in ("none", "pid", "neural3", "neural5")),
@@ -161,7 +165,7 @@ CASES = [
     *(Case(plants="third", comp=c) for c in ("pid", "neural5")),
     Case(plants="mixed", limit=True, n_filter=(math.inf, 30.0)),
     # Trajectories with a varying tangent angle.
-    *(Case(scenario="arc", comp=c) for c in ("none", "pid", "neural3", "neural5")),
+    *(Case(scenario="arc", comp=c) for c in ("none", "pid", "pd", "neural3", "neural5")),
     Case(scenario="arc", plants="third", limit=True, form="pi-d"),
     # Steps with an uncommanded axis and a negative target.
     *(Case(scenario=s) for s in ("step0", "step90", "step-45")),

@@ -149,7 +149,10 @@ def test_case4_at_the_default_sample_time_is_not_within_one_percent():
 @pytest.mark.parametrize(
     "compensator, comp_params",
     [
-        (PIDCompensator(), [[0.06293, 1e-4, 0.00214], [0.5, 2.0, 0.01], [0.0, 0.0, 0.0]]),
+        (
+            PIDCompensator(integral=True),
+            [[0.06293, 1e-4, 0.00214], [0.5, 2.0, 0.01], [0.0, 0.0, 0.0]],
+        ),
         (
             NeuralCompensator(),
             [

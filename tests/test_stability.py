@@ -464,7 +464,7 @@ def test_neural_loop_gain_matches_dense_sweep(deg, domain):
 
 
 def test_pid_loop_gain_and_gamma_eps():
-    system = DualAxisSystem(*WP, sample_time=H, compensator=PIDCompensator())
+    system = DualAxisSystem(*WP, sample_time=H, compensator=PIDCompensator(integral=True))
     th = math.radians(15)
     cert = certify(system, np.r_[CASE4_1, CASE4_2, CASE4_CC], th)
     sx2, sy2 = math.sin(th) ** 2, math.cos(th) ** 2
@@ -507,7 +507,7 @@ def test_varying_angle_uses_the_conservative_bounds():
 
 
 def test_varying_angle_coupled_stability_is_checked_at_each_frozen_angle():
-    system = DualAxisSystem(*WP, sample_time=H, compensator=PIDCompensator())
+    system = DualAxisSystem(*WP, sample_time=H, compensator=PIDCompensator(integral=True))
     rng = np.random.default_rng(4)
     c = np.asarray(CASE4_CC) * 10 ** rng.uniform(0, 4, (60, 3))
     p = np.hstack([np.tile(CASE4_1 + CASE4_2, (60, 1)), c])
@@ -530,7 +530,7 @@ def test_none_compensator_certificate_is_nominal_stability():
 
 
 def test_to_dict_is_strict_json():
-    system = DualAxisSystem(*WP, compensator=PIDCompensator())
+    system = DualAxisSystem(*WP, compensator=PIDCompensator(integral=True))
     cert = certify(system, np.r_[CASE4_1, CASE4_2, CASE4_CC], 0.3)
     d = cert.to_dict(0)
     text = json.dumps(d, allow_nan=False)
@@ -621,7 +621,9 @@ def closed_loop_matrix(system: DualAxisSystem, params, theta) -> np.ndarray:
 
 @pytest.mark.parametrize("n", [math.inf, 200.0])
 def test_pid_coupled_stability_matches_state_space(n):
-    system = DualAxisSystem(*WP, sample_time=H, compensator=PIDCompensator(derivative_filter=n))
+    system = DualAxisSystem(
+        *WP, sample_time=H, compensator=PIDCompensator(derivative_filter=n, integral=True)
+    )
     rng = np.random.default_rng(11)
     rows, thetas, expect = [], [], []
     for k in range(120):
@@ -677,7 +679,7 @@ def test_neural_coupled_stability_is_the_linearised_loop():
     )
     np.testing.assert_allclose(k, fd, rtol=1e-6, atol=1e-9)
     sys_n = DualAxisSystem(*WP, compensator=comp)
-    sys_p = DualAxisSystem(*WP, compensator=PIDCompensator(derivative_filter=n))
+    sys_p = DualAxisSystem(*WP, compensator=PIDCompensator(derivative_filter=n, integral=True))
     g = np.tile(CASE4_1 + CASE4_2, (40, 1))
     scale = 10 ** rng.uniform(-1, 3, (40, 1))
     pcs = pc.copy()
@@ -741,7 +743,11 @@ def _fast(cert) -> bool:
 def _system(base: str, kind: str) -> DualAxisSystem:
     """One system per (base, kind), so its discretised plants are computed once."""
     plants = WP if base == "case4" else XY
-    comp = {"none": NoCompensator(), "pid": PIDCompensator(), "neural": NeuralCompensator()}[kind]
+    comp = {
+        "none": NoCompensator(),
+        "pid": PIDCompensator(integral=True),
+        "neural": NeuralCompensator(),
+    }[kind]
     return DualAxisSystem(*plants, sample_time=H, compensator=comp)
 
 
@@ -794,7 +800,7 @@ def test_certified_designs_stay_bounded(base, kind, logs, w, target, angle):
 def test_growth_check_detects_an_unstable_loop():
     """The check above has teeth: an uncertified, coupled-unstable PID compensator on
     stable axis loops fails it."""
-    system = DualAxisSystem(*WP, sample_time=H, compensator=PIDCompensator())
+    system = DualAxisSystem(*WP, sample_time=H, compensator=PIDCompensator(integral=True))
     p = np.r_[CASE4_1, CASE4_2, 4700.0, 0.0, 1.8]
     cert = certify(system, p, math.radians(10))
     assert cert.nominal_stable[0] and _fast(cert)

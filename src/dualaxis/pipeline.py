@@ -17,7 +17,7 @@ from typing import Any
 
 from .compensators import NoCompensator
 from .errors import DesignError
-from .tuning import TuneResult, TuningProblem, default_bounds, tune
+from .tuning import TuneResult, TuningProblem, check_certifiable, default_bounds, tune
 
 __all__ = [
     "BASELINE",
@@ -153,6 +153,7 @@ def tune_with_baseline(
         raise DesignError(
             "a baseline is the uncompensated design: the problem needs a pid or neural compensator"
         )
+    check_certifiable(problem)  # before the baseline's work is spent
     options: dict[str, Any] = dict(
         optimizer=optimizer,
         seed=seed,

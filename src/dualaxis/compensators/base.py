@@ -114,6 +114,12 @@ class Compensator:
             raise DesignError(f"{what} contain a non-finite value (NaN or inf)")
         return p
 
+    def certificate_obstacle(self, certificate: str) -> str | None:
+        """Why no parameter vector of this structure can pass ``certificate`` (``"paper"``:
+        g1, g2, g3 < 1; ``"loop"``: the direct loop gain), or ``None`` if some can. The
+        tuner asks before any work is spent (:func:`dualaxis.tuning.check_certifiable`)."""
+        return None
+
     # ------------------------------------------------------------------ design files
     @classmethod
     def from_table(cls, table: Any) -> tuple[Compensator, list[float]]:

@@ -1,10 +1,20 @@
-"""Koren's cross-coupling controller: a PID on the contour error.
+"""Koren's cross-coupling controller: a PID (or PD) on the contour error.
 
 ``d = kp eps + ki I(eps) + kd D(eps)`` with the backward-Euler integral ``I`` and the
 filtered derivative ``D`` of :mod:`dualaxis.controllers` (its own ``N``). Parameters
-``(kp, ki, kd)`` in V/m, V/(m s), V s/m. Linear, so the certificate uses the exact
-H-infinity norm of the coupled loop (infinite with integral action: ``ki > 0`` never
-passes the small-gain test — see ``docs/stability.md``).
+``(kp, kd)`` in V/m and V s/m, plus ``ki`` in V/(m s) with integral action.
+
+Integral action is asked for, not assumed: the default structure is the **PD**
+cross-coupling controller (``integral=False``, parameters ``kp, kd``). The reason is the
+certificate: the gain of ``ki h z/(z-1)`` from ``eps`` to ``d`` is unbounded at zero
+frequency, so with ``ki > 0`` the paper's conditions g1, g2, g3 < 1 are never met
+(``gamma_eps = inf``) and a tuner that rejects uncertified candidates can find none —
+see ``docs/stability.md``. A PD compensator has a finite ``||kp + kd D||_inf`` and is
+certifiable. With ``integral=True`` (a design file with a non-zero ``ki``) the
+compensator is Koren's full PID; it can pass the direct loop-gain certificate at a
+constant angle (``Fitness(certificate="loop")``, ``--certificate loop``), and
+:meth:`PIDCompensator.certificate_obstacle` says up front that it cannot pass the
+paper's.
 """
 
 from __future__ import annotations
@@ -17,6 +27,7 @@ import numpy as np
 from numba import njit
 
 from ..controllers import filtered_derivative
+from ..errors import DesignError
 from .base import Compensator, CompiledStage, check_filter
 from .registry import register
 
@@ -24,6 +35,13 @@ __all__ = ["PIDCompensator"]
 
 #: Default tuning box (log scale), containing the paper's Case 4 values.
 BOUNDS = {"kp": (1e-6, 1e2), "ki": (1e-7, 1e2), "kd": (1e-7, 1e1)}
+
+#: Why a compensator with integral action cannot pass the paper's certificate.
+INTEGRAL_OBSTACLE = (
+    "a PID cross-coupling compensator with integral action (ki) never passes the paper's "
+    "certificate g1, g2, g3 < 1: its gain from the contour error to d is infinite "
+    "(docs/stability.md)"
+)
 
 
 @njit(cache=True, inline="always")
@@ -45,6 +63,23 @@ def _update(ws, cp, cs, eps, d, n, h):
         d[j] = cp[0, j] * e + cp[1, j] * ic + cp[2, j] * dc
 
 
+@njit(cache=True, inline="always")
+def _init_pd(cp, cs, n):
+    # Rows: filtered derivative (m/s), previous eps (m).
+    return np.zeros((2, n))
+
+
+@njit(cache=True, inline="always")
+def _update_pd(ws, cp, cs, eps, d, n, h):
+    tf = cs[0]
+    for j in range(n):
+        e = eps[j]
+        dc = filtered_derivative(ws[0, j], e, ws[1, j], tf, h)
+        ws[0, j] = dc
+        ws[1, j] = e
+        d[j] = cp[0, j] * e + cp[1, j] * dc
+
+
 class _State:
     def __init__(self, nb: int, filter_time: float, h: float):
         self.integral = np.zeros(nb)
@@ -56,34 +91,62 @@ class _State:
 @register
 @dataclass(frozen=True)
 class PIDCompensator(Compensator):
-    """Koren's cross-coupling PID on the contour error.
+    """Koren's cross-coupling controller on the contour error: PD by default, PID with
+    ``integral=True``.
 
     Parameters
     ----------
     derivative_filter
         ``N`` (rad/s) of its derivative term; ``inf`` (default) is the ideal derivative
         as in the paper's Case 4, realised as a backward difference.
+    integral
+        Integral action: parameters ``(kp, ki, kd)`` instead of ``(kp, kd)``. Koren's
+        and the paper's Case 4 compensator; not certifiable by the paper's g1-g3 (see
+        the module docstring).
     """
 
     derivative_filter: float = math.inf
+    integral: bool = False
     kind = "pid"
 
     def __post_init__(self) -> None:
         check_filter(self.derivative_filter)
+        if not isinstance(self.integral, bool):
+            raise DesignError(
+                f"PID compensator integral must be true or false, got {self.integral!r}"
+            )
 
     @property
     def param_names(self) -> tuple[str, ...]:
-        return ("kp", "ki", "kd")
+        return ("kp", "ki", "kd") if self.integral else ("kp", "kd")
 
     def parameter_bounds(self) -> list[tuple[float, float, str]]:
         return [(*BOUNDS[g], "log") for g in self.param_names]
 
+    def certificate_obstacle(self, certificate: str) -> str | None:
+        if self.integral and certificate == "paper":
+            return INTEGRAL_OBSTACLE
+        return None
+
+    def gains(self, params: np.ndarray) -> np.ndarray:
+        """``(B, 3)`` ``(kp, ki, kd)`` per candidate (``ki = 0`` without integral action)."""
+        p = self.check_params(params)
+        if self.integral:
+            return p
+        return np.column_stack([p[:, 0], np.zeros(p.shape[0]), p[:, 1]])
+
     @classmethod
     def from_table(cls, table: Any) -> tuple[Compensator, list[float]]:
-        gains = [table.number(k) for k in ("kp", "ki", "kd")]
+        """``kp``, ``kd`` and, for integral action, a non-zero ``ki`` (``ki`` absent or 0:
+        the PD structure); ``N`` optional."""
+        kp = table.number("kp")
+        ki = table.number("ki", 0.0)
+        kd = table.number("kd")
         n = table.number("N", math.inf, positive=True, allow_inf=True)
         table.finish()
-        return cls(derivative_filter=n), gains
+        if ki != 0.0:
+            return cls(derivative_filter=n, integral=True), [kp, ki, kd]
+        return cls(derivative_filter=n), [kp, kd]
 
     def as_dict(self, params: np.ndarray | None = None) -> dict:
         out: dict = {"kind": self.kind}
@@ -98,12 +161,16 @@ class PIDCompensator(Compensator):
         return _State(params.shape[0], self.filter_time, sample_time)
 
     def reference_step(self, state: Any, params: np.ndarray, eps: np.ndarray) -> np.ndarray:
-        state.integral = state.integral + state.h * eps
         state.deriv = filtered_derivative(state.deriv, eps, state.prev, state.filter_time, state.h)
         state.prev = eps
+        if not self.integral:
+            return params[:, 0] * eps + params[:, 1] * state.deriv
+        state.integral = state.integral + state.h * eps
         return params[:, 0] * eps + params[:, 1] * state.integral + params[:, 2] * state.deriv
 
     def compiled(self) -> CompiledStage:
+        if not self.integral:
+            return CompiledStage(_init_pd, _update_pd, np.array([self.filter_time]))
         return CompiledStage(_init, _update, np.array([self.filter_time]))
 
     # ------------------------------------------------------------------ certificate
@@ -112,7 +179,7 @@ class PIDCompensator(Compensator):
 
         The compensator is linear, so the certificate also uses its exact H-infinity norm
         from ``eps`` (:meth:`eps_gain`; infinite with integral action)."""
-        return np.linalg.norm(self.check_params(params), axis=1)
+        return np.linalg.norm(self.check_params(params), axis=1)  # ki = 0 adds nothing
 
     def linear_map(
         self, params: np.ndarray, domain: str, sample_time: float
@@ -120,7 +187,7 @@ class PIDCompensator(Compensator):
         from ..stability.loops import controller_polynomials
 
         return controller_polynomials(
-            self.check_params(params), self.derivative_filter, domain, sample_time
+            self.gains(params), self.derivative_filter, domain, sample_time
         )
 
     def eps_gain(
@@ -131,7 +198,8 @@ class PIDCompensator(Compensator):
         sample_time: float,
         min_decay: float,
     ) -> np.ndarray:
-        """``||C_c||_inf`` of ``eps -> d`` (V/m): infinite with integral action."""
+        """``||C_c||_inf`` of ``eps -> d`` (V/m): infinite with integral action, finite for
+        the PD structure."""
         from ..stability.hinf import hinf_in_variable
 
         num, den = linear_map

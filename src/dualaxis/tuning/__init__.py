@@ -23,6 +23,7 @@ from .tune import (
     CMAES_EVALUATIONS,
     CMAES_RESTARTS,
     CMAES_WARM_SIGMA,
+    check_certifiable,
     tune,
 )
 
@@ -36,6 +37,7 @@ __all__ = [
     "GainSchedule",
     "TuneResult",
     "TuningProblem",
+    "check_certifiable",
     "default_bounds",
     "initial_population",
     "package_versions",

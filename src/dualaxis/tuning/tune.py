@@ -24,6 +24,7 @@ __all__ = [
     "CMAES_EVALUATIONS",
     "CMAES_RESTARTS",
     "CMAES_WARM_SIGMA",
+    "check_certifiable",
     "optimizer_settings",
     "tune",
 ]
@@ -54,6 +55,32 @@ def optimizer_settings(
     else:
         raise DesignError(f"unknown optimizer {optimizer!r}; choose ep or cmaes")
     return s
+
+
+def check_certifiable(problem: TuningProblem, *, strict: bool = False) -> None:
+    """Refuse, before any work is spent, a problem whose compensator structure can never
+    pass the certificate its fitness uses (the compensator's
+    :meth:`~dualaxis.compensators.Compensator.certificate_obstacle`).
+
+    With ``constraint="reject"`` every candidate would be discarded, so this always
+    raises :class:`DesignError`; with ``"penalty"`` every candidate would score
+    ``O_bar = 0`` (Eq. 22 with infinite g's), which is what the paper's printed fitness
+    does to Case 4's PID compensator and is raised only with ``strict``.
+    """
+    fit = problem.fitness
+    reason = problem.system.compensator.certificate_obstacle(fit.certificate)
+    if reason is None:
+        return
+    if fit.constraint == "reject":
+        raise DesignError(
+            f"{reason}, so every candidate would be rejected; tune the PD compensator "
+            "(no ki) or use the loop-gain certificate (--certificate loop)"
+        )
+    if strict:
+        raise DesignError(
+            f"{reason}, so the Eq. 22 penalty scores every candidate 0; tune the PD "
+            "compensator (no ki) or use the loop-gain certificate (--certificate loop)"
+        )
 
 
 #: Default evaluation budget of CMA-ES: that of the paper's EP (100 parents x 7 offspring
@@ -157,6 +184,7 @@ def tune(
     for name, v in (("generations", generations), ("evaluations", evaluations)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise DesignError(f"{name} must be a positive integer, got {v!r}")
+    check_certifiable(problem)
     opt_settings = optimizer_settings(optimizer, n_parents, n_offspring, popsize, settings)
     # Budgets given as optimiser settings are the same thing as these arguments.
     generations = opt_settings.pop("max_generations", generations)

@@ -236,7 +236,7 @@ def tune_designs(
         settings.seed, ["case4_neural", "case4_pid", "case4_neural_path", "case4_pid_path"]
     )
     nn_sys = polisher_system(form, h, NeuralCompensator())
-    pid_sys = polisher_system(form, h, PIDCompensator())
+    pid_sys = polisher_system(form, h, PIDCompensator(integral=True))
     r_nn = tune_compensator(settings, nn_sys, seeds["case4_neural"], progress, "neural")
     r_pid = tune_compensator(settings, pid_sys, seeds["case4_pid"], progress, "PID")
     p_nn = tune_on_path(settings, nn_sys, seeds["case4_neural_path"], progress, "neural")
