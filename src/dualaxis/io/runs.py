@@ -50,7 +50,7 @@ def write_tune_run(out: Path, runs: dict) -> dict:
     for n, r in runs.items():
         with np.errstate(all="ignore"):
             sims[n] = simulate_run(r.problem.system, r.params[None, :], r.problem.scenario)
-    with staged_directory(out, "result.json") as tmp:
+    with staged_directory(out, "tune") as tmp:
         for n, r in runs.items():
             d = tmp if n == main else tmp / n
             d.mkdir(exist_ok=True)
@@ -63,7 +63,11 @@ def write_tune_run(out: Path, runs: dict) -> dict:
         save_png(step_response_figure(sims, "y", spec, s.plant_y.name), tmp / "step_y.png")
         save_png(contour_error_figure(sims), tmp / "contour_error.png")
         save_png(
-            fitness_history_figure({n: dicts[n]["history"] for n in names}), tmp / "fitness.png"
+            fitness_history_figure(
+                {n: dicts[n]["history"] for n in names},
+                {n: dicts[n]["optimizer"] for n in names},
+            ),
+            tmp / "fitness.png",
         )
     return dicts[main]
 
@@ -71,7 +75,7 @@ def write_tune_run(out: Path, runs: dict) -> dict:
 def write_schedule_run(out: Path, schedule, results: Sequence[AngleResult]) -> None:
     """Write ``table1.csv``, ``schedule.json``, ``results.json`` (per angle) and
     ``schedule.png`` into ``out``."""
-    with staged_directory(out, "schedule.json") as tmp:
+    with staged_directory(out, "schedule") as tmp:
         schedule.to_csv(tmp / "table1.csv")
         schedule.to_json(tmp / "schedule.json")
         rows = [r.to_dict() for r in results]
