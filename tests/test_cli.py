@@ -79,7 +79,7 @@ def test_evaluate_json_has_the_documented_keys():
 def test_evaluate_table_output_and_certify():
     r = ok(run("evaluate", EXAMPLES / "polisher-case4-pid.toml"))
     assert "Axis step metrics" in r.stdout and "Stability certificate" in r.stdout
-    assert "µrad" in r.stdout  # the polisher's phi axis in its own unit
+    assert " rad " in r.stdout  # the polisher's phi axis in its own unit
     assert "contour error (Eq. 1)" in r.stdout
     r = ok(run("certify", EXAMPLES / "polisher-case4-pid.toml", "--json"))
     st = strict_json(r.stdout)["stability"]

@@ -17,8 +17,8 @@ from .errors import DesignError
 from .io.design import Design
 from .metrics import Metrics, contour_stats, response_metrics
 from .scenarios import StepScenario
-from .simulation import SimulationResult, simulate_reference
-from .stability import Certificate, certify
+from .simulation import SimulationResult, simulate, simulate_metrics
+from .stability import Certificate, certify, nominal_stable
 
 __all__ = ["Evaluation", "certify_design", "evaluate", "scenario_angles"]
 
@@ -45,18 +45,20 @@ class Evaluation:
     Attributes
     ----------
     design : the evaluated design
-    simulation : its time series (one candidate)
     metrics : step and Eq. 1 contour metrics (one candidate)
     certificate : the stability certificate over the scenario's angles
     true_contour_error : ``{"max", "rms", "iae"}`` of the nearest-point distance to the
         path (m, m, m s), for a trajectory with a path; else ``None``
+    simulation : the time series (one candidate) where they were needed (a trajectory
+        with a path); ``None`` for a step, whose metrics the compiled kernel computes in
+        one pass without storing them (``dualaxis.simulate`` gives them)
     """
 
     design: Design
-    simulation: SimulationResult
     metrics: Metrics
     certificate: Certificate
     true_contour_error: dict[str, float] | None = None
+    simulation: SimulationResult | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready: platform, sample time, scenario, metrics, stability (and the true
@@ -79,6 +81,8 @@ class Evaluation:
 
 
 def _require_nominal(design: Design, certificate: Certificate) -> None:
+    """Refuse a design whose axis loops are unstable, saying whether the sample time is
+    the cause (the continuous-time loop with the same gains is stable)."""
     system = design.system
     bad = [
         (name, plant.name)
@@ -90,33 +94,69 @@ def _require_nominal(design: Design, certificate: Certificate) -> None:
     ]
     if bad:
         axes = ", ".join(f"{slot} ({label})" for slot, label in bad)
+        h = system.sample_time
+        hint = "a simulation of an unstable loop has no meaningful metrics"
+        try:
+            with np.errstate(all="ignore"):
+                continuous = bool(np.all(nominal_stable(system, design.params_2d, "continuous")))
+        except (DesignError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+            continuous = False
+        if continuous:
+            hint = (
+                f"the same gains stabilise the continuous-time loop, so the sample time "
+                f"{h:.3g} s is too long for them: sample faster"
+            )
         raise DesignError(
-            f"the PID gains do not stabilise the nominal loop of axis {axes}; "
-            "a simulation of an unstable loop has no meaningful metrics"
+            f"the PID gains do not stabilise the nominal loop of axis {axes} at a sample time of {h:.3g} s; {hint}"
         )
 
 
-def evaluate(design: Design) -> Evaluation:
-    """Simulate ``design`` on its scenario, measure it and certify it.
+def _diverged(design: Design, certificate: Certificate) -> DesignError:
+    """Why a simulation of nominally stable loops did not stay finite."""
+    if design.system.compensator.active and not bool(certificate.certified[0]):
+        lg = float(certificate.loop_gain[0])
+        return DesignError(
+            "the simulation diverged (non-finite positions): the compensator destabilises the "
+            f"loop, and the design does not pass its stability certificate (loop gain {lg:.3g}, "
+            "must be < 1); reduce the compensator's gains"
+        )
+    return DesignError(
+        "the simulation diverged (non-finite positions) although the linear loop is stable: "
+        "the values overflow double precision; check the gains, output limits and scenario sizes"
+    )
 
-    Raises :class:`DesignError` if a nominal axis loop is unstable or the simulation
-    diverges.
+
+def evaluate(design: Design) -> Evaluation:
+    """Simulate ``design`` on its scenario (the compiled kernel where the compensator has
+    one, see :func:`dualaxis.simulation.simulate`), measure it and certify it.
+
+    A step is measured in one pass without storing its time series (memory independent of
+    the duration); a trajectory with a path is simulated in full for its true contour
+    error. Raises :class:`DesignError` if a nominal axis loop is unstable or the
+    simulation diverges.
     """
     system = design.system
     certificate = certify_design(design)
     _require_nominal(design, certificate)
-    with np.errstate(all="ignore"):
-        result = simulate_reference(system, design.params_2d, design.scenario)
-    if not np.all(np.isfinite(result.x)) or not np.all(np.isfinite(result.y)):
-        raise DesignError("the simulation diverged (non-finite positions); check gains and limits")
-    if isinstance(design.scenario, StepScenario):
-        targets = design.scenario.targets
-    else:
-        targets = (float(result.reference.x[-1]), float(result.reference.y[-1]))
+    sc = design.scenario
+    path = getattr(sc, "path", None)
+    result = None
     true_error = None
-    path = getattr(design.scenario, "path", None)
-    if path is not None:
-        dist = path.distance(result.x[0], result.y[0])
-        stats = contour_stats(result.t, dist)  # same definitions as the Eq. 1 statistics
-        true_error = {k: float(stats[k]) for k in ("max", "rms", "iae")}
-    return Evaluation(design, result, response_metrics(result, targets), certificate, true_error)
+    with np.errstate(all="ignore"):
+        if isinstance(sc, StepScenario):
+            metrics = simulate_metrics(system, design.params_2d, sc)
+        else:
+            result = simulate(system, design.params_2d, sc)
+            if not (np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y))):
+                raise _diverged(design, certificate)
+            targets = (float(result.reference.x[-1]), float(result.reference.y[-1]))
+            metrics = response_metrics(result, targets)
+            if path is not None:
+                dist = path.distance(result.x[0], result.y[0])
+                stats = contour_stats(result.t, dist)  # the Eq. 1 statistics' definitions
+                true_error = {k: float(stats[k]) for k in ("max", "rms", "iae")}
+    finite = [metrics.contour[k][0] for k in ("max", "rms", "iae")]
+    finite += [metrics.x.steady_state_error[0], metrics.y.steady_state_error[0]]
+    if not np.all(np.isfinite(finite)):
+        raise _diverged(design, certificate)
+    return Evaluation(design, metrics, certificate, true_error, result)

@@ -21,7 +21,6 @@ from __future__ import annotations
 import base64
 import html
 import io
-import json
 import math
 import re
 from pathlib import Path
@@ -42,14 +41,31 @@ _VERDICT_STYLE = {
 _MAX_ROWS = 40
 
 
-def _short(v, limit: int = 160) -> str:
+def _short(v) -> str:
+    """A claim's value for the verdict table, readable and complete: numbers to 4
+    significant digits, ``key: value`` pairs separated by ``;``, nested tables in
+    parentheses (the exact values are in ``summary.json``)."""
     if isinstance(v, float | int) and not isinstance(v, bool):
         return fmt(v)
     if isinstance(v, str):
-        s = v
-    else:
-        s = json.dumps(_round(v), ensure_ascii=False, separators=(", ", ": "))
-    return s if len(s) <= limit else s[: limit - 1] + "…"
+        return v
+    return _readable(_round(v))
+
+
+def _readable(o, depth: int = 0) -> str:
+    if isinstance(o, dict):
+        sep = "; " if depth == 0 else ", "
+        body = sep.join(f"{k}: {_readable(v, depth + 1)}" for k, v in o.items())
+        return body if depth == 0 else f"({body})"
+    if isinstance(o, list):
+        return "[" + ", ".join(_readable(v, depth + 1) for v in o) + "]"
+    if o is None:
+        return "—"
+    if isinstance(o, bool):
+        return "yes" if o else "no"
+    if isinstance(o, float):
+        return f"{o:.4g}"
+    return str(o)
 
 
 def _round(o):
@@ -240,13 +256,14 @@ def render_html(rep: Reproduction, pngs: dict[str, bytes] | None = None) -> str:
 def write_report(rep: Reproduction, out_dir) -> list[Path]:
     """Write the report into ``out_dir`` atomically; returns the written files (final paths).
 
-    ``out_dir`` may not exist yet, be empty, or hold a previous report (recognised by its
-    ``summary.json``), which is replaced. Any other non-empty directory is refused with a
-    :class:`DesignError` rather than overwritten.
+    ``out_dir`` may not exist yet, be empty, or hold a previous report and nothing else
+    (recognised by its marker, :data:`dualaxis.io.atomic.MARKER`), which is replaced. Any
+    other non-empty directory is refused with a :class:`DesignError` rather than
+    overwritten.
     """
     out = Path(out_dir)
     files = []
-    with staged_directory(out, "summary.json") as tmp:
+    with staged_directory(out, "reproduce") as tmp:
         (tmp / "figures").mkdir()
         (tmp / "tables").mkdir()
         pngs = {}

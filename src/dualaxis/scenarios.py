@@ -15,25 +15,48 @@ import numpy as np
 from .contour import Path
 from .errors import DesignError
 
-__all__ = ["Reference", "StepScenario", "TrajectoryScenario", "time_grid"]
+__all__ = [
+    "MAX_AMPLITUDE",
+    "MAX_ANGLE_DEG",
+    "MAX_SAMPLES",
+    "Reference",
+    "StepScenario",
+    "TrajectoryScenario",
+    "check_samples",
+    "time_grid",
+]
+
+#: Most samples a scenario may have (``duration / sample_time``).
+MAX_SAMPLES = 50_000_000
+#: Largest step angle (deg) and step size (m or rad) accepted: beyond them the numbers
+#: are typing errors, and a step of 1e308 overflows every position it touches.
+MAX_ANGLE_DEG = 360.0
+MAX_AMPLITUDE = 1e6
 
 
-def time_grid(duration: float, sample_time: float) -> np.ndarray:
-    """Sample instants ``0, h, ..., K h`` covering ``duration`` seconds."""
+def check_samples(duration: float, sample_time: float) -> int:
+    """``K = round(duration / sample_time)``, refused unless ``2 <= K <= MAX_SAMPLES``."""
     if not (math.isfinite(duration) and duration > 0):
         raise DesignError(
             f"scenario duration must be a positive number of seconds, got {duration!r}"
         )
-    k = round(duration / sample_time)
-    if k < 2:
+    ratio = duration / sample_time
+    if not ratio >= 2:
         raise DesignError(
-            f"scenario duration {duration} s is shorter than two samples of {sample_time} s"
+            f"scenario duration {duration:.3g} s is shorter than two samples of "
+            f"{sample_time:.3g} s: use a sample_time below {duration / 2:.3g} s"
         )
-    if k > 50_000_000:
+    if not ratio <= MAX_SAMPLES:
         raise DesignError(
-            f"scenario of {duration} s at {sample_time} s needs {k} samples; more than 5e7 is refused"
+            f"scenario of {duration:.3g} s at sample_time {sample_time:.3g} s needs "
+            f"{ratio:.3g} samples; more than {MAX_SAMPLES:.3g} is refused"
         )
-    return np.arange(k + 1) * sample_time
+    return round(ratio)
+
+
+def time_grid(duration: float, sample_time: float) -> np.ndarray:
+    """Sample instants ``0, h, ..., K h`` covering ``duration`` seconds."""
+    return np.arange(check_samples(duration, sample_time) + 1) * sample_time
 
 
 @dataclass(frozen=True)
@@ -71,6 +94,15 @@ class StepScenario:
                 raise DesignError(f"scenario.{name} must be a finite number, got {v!r}")
         if self.amplitude == 0:
             raise DesignError("scenario.amplitude must be non-zero")
+        if abs(self.angle_deg) > MAX_ANGLE_DEG:
+            raise DesignError(
+                f"scenario.angle_deg must be within ±{MAX_ANGLE_DEG:g} degrees, got {self.angle_deg:.3g}"
+            )
+        if abs(self.amplitude) > MAX_AMPLITUDE:
+            raise DesignError(
+                f"scenario.amplitude must be within ±{MAX_AMPLITUDE:.0e} (m or rad), "
+                f"got {self.amplitude:.3g}"
+            )
         if self.duration <= 0:
             raise DesignError(f"scenario.duration must be positive, got {self.duration!r}")
 

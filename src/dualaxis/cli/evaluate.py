@@ -2,46 +2,149 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
+from typing import Any
+
+import numpy as np
 import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps, to_jsonable
 from .options import DesignArg, JsonOpt
-from .output import console, fail, print_evaluation, print_stability
+from .output import console, err_console, fail, literal, print_evaluation, print_stability
+from .output import print_verdict as show_verdict
 
 __all__ = ["certify", "evaluate"]
 
+#: Exit status of ``certify`` when the design does not pass its certificate.
+EXIT_NOT_CERTIFIED = 1
 
-def evaluate(design: DesignArg, json_out: JsonOpt = False) -> None:
-    """Simulate a design on its scenario and report axis metrics, contour error and the
-    stability certificate."""
-    from ..evaluation import evaluate as evaluate_design
+
+def _values(cert: Any) -> dict:
+    """Candidate 0 of a certificate with ``inf`` kept (the JSON has ``null`` instead)."""
+    from dataclasses import fields
+
+    out: dict = {}
+    for f in fields(cert):
+        v = getattr(cert, f.name)
+        out[f.name] = v if isinstance(v, str) else np.asarray(v)[0].item()
+    return out
+
+
+def _load(design):
     from ..io.design import load_design
 
+    return load_design(design)
+
+
+def _workload(d) -> Any:
+    """Refuse a scenario whose simulation cannot fit; returns its estimate."""
+    from ..scenarios import StepScenario
+    from ..workload import Workload, check
+
+    samples = d.scenario.duration / d.system.sample_time + 1
+    series = 0.0 if isinstance(d.scenario, StepScenario) else 1.0
+    return check(
+        Workload(samples=samples, series=series, what="the scenario"),
+        "use a longer sample_time or a shorter scenario",
+    )
+
+
+def _status(w):
+    """A spinner with the estimate while a long simulation runs (the kernel releases the
+    GIL, so it keeps turning); nothing for a short one."""
+    from ..workload import describe
+
+    if w.seconds < 1.0:
+        return nullcontext()
+    return err_console.status(f"simulating {describe(w)}")
+
+
+def evaluate(design: DesignArg, json_out: JsonOpt = False) -> None:
+    """Simulate a design on its scenario and report axis metrics, contour error, the
+    stability certificate and a verdict."""
+    from ..evaluation import evaluate as evaluate_design
+    from ..fitness import Specification
+    from ..scenarios import StepScenario
+    from .verdict import (
+        certificate_line,
+        conditions_line,
+        contour_line,
+        infinite_reasons,
+        spec_lines,
+    )
+
     try:
-        res = evaluate_design(load_design(design)).to_dict()
+        d = _load(design)
+        w = _workload(d)
+        with _status(w):
+            ev = evaluate_design(d)
     except DesignError as exc:
         fail(str(exc))
-    res = {"design": str(design), **res}
+    cert, system = ev.certificate, d.system
+    infinite = infinite_reasons(system, cert)
+    spec = Specification()
+    verdicts = None
+    if isinstance(d.scenario, StepScenario):
+        verdicts = spec.verdicts(ev.metrics, d.scenario.amplitude)
+    res = {"design": str(design), **ev.to_dict()}
+    res["stability"]["infinite"] = infinite
+    if verdicts is not None:
+        res["spec"] = {
+            "limits": {
+                "rise_time": spec.rise_time,
+                "settling_time": spec.settling_time,
+                "overshoot": spec.overshoot,
+                "steady_state_error": spec.steady_state_error,
+            },
+            **{s: {k: bool(v[0]) for k, v in verdicts[s].items()} for s in ("x", "y")},
+            "met": bool(verdicts["x"]["met"][0] and verdicts["y"]["met"][0]),
+        }
     if json_out:
         typer.echo(dumps(res))
-    else:
-        console.print(f"[bold]{design}[/]")
-        print_evaluation(to_jsonable(res))
+        return
+    console.print(literal(design), style="bold")
+    print_evaluation(to_jsonable(res), _values(cert), infinite)
+    lines = []
+    if verdicts is not None:
+        lines += spec_lines(system, ev.metrics, verdicts, spec, d.scenario.amplitude)
+    lines += [*certificate_line(system, cert), contour_line(system, ev.metrics)]
+    lines.append(
+        conditions_line(system, d.scenario, "the specification is dualaxis tune's default")
+    )
+    show_verdict(lines, out=console)
 
 
 def certify(design: DesignArg, json_out: JsonOpt = False) -> None:
-    """Report the stability certificate alone (nominal stability, ‖H‖∞, γ_c, g1–g3,
-    loop gain)."""
+    """Report the stability certificate alone (nominal stability, ‖H‖∞, γ_c, g1–g3, loop
+    gain). Exit status: 0 if the design is certified (g1, g2, g3 < 1 or loop gain < 1),
+    1 if it is not (an unstable or uncertified design is a result, not an error),
+    2 for bad input."""
     from ..evaluation import certify_design
-    from ..io.design import load_design
+    from .verdict import certificate_line, infinite_reasons
 
     try:
-        st = certify_design(load_design(design)).to_dict(0)
+        d = _load(design)
+        cert = certify_design(d)
     except DesignError as exc:
         fail(str(exc))
+    st = cert.to_dict(0)
+    infinite = infinite_reasons(d.system, cert)
+    certified = bool(cert.certified[0])
     if json_out:
-        typer.echo(dumps({"design": str(design), "stability": st}))
+        typer.echo(dumps({"design": str(design), "stability": {**st, "infinite": infinite}}))
     else:
-        console.print(f"[bold]{design}[/]")
-        print_stability(to_jsonable(st))
+        console.print(literal(design), style="bold")
+        print_stability(_values(cert), infinite)
+        lines = certificate_line(d.system, cert)
+        lines.append(
+            (
+                certified,
+                "certified (exit status 0)"
+                if certified
+                else f"NOT certified by either certificate (exit status {EXIT_NOT_CERTIFIED})",
+            )
+        )
+        show_verdict(lines, out=console)
+    if not certified:
+        raise typer.Exit(EXIT_NOT_CERTIFIED)

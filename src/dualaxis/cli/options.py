@@ -1,21 +1,36 @@
-"""Options shared by several commands: design argument, ``--json``, the specification."""
+"""Options shared by several commands: design argument, ``--json``, ``--out``, the
+specification and certificate, the default compensator rule, and the checks every
+command runs before it starts work (output directory, sampling, work and memory)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
+from ..errors import DesignError
+
 __all__ = [
+    "DEFAULT_COMPENSATOR",
+    "CertificateOpt",
     "DesignArg",
     "JsonOpt",
     "SpecOvershoot",
     "SpecRise",
     "SpecSSE",
     "SpecSettle",
+    "check_angle",
+    "check_sampling",
     "make_fitness",
+    "output_dir",
 ]
+
+#: The compensator ``tune`` and ``schedule`` use when neither ``--compensator`` nor a
+#: design file names one: the paper's method is the neural compensator on top of the PID
+#: loops, and both commands tune the same thing unless told otherwise.
+DEFAULT_COMPENSATOR = "neural"
 
 DesignArg = Annotated[Path, typer.Argument(help="TOML design file.", show_default=False)]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object instead of tables.")]
@@ -35,11 +50,117 @@ SpecSSE = Annotated[
         help="Specification: 'zero' steady-state error, fraction of the step.",
     ),
 ]
+CertificateOpt = Annotated[
+    str,
+    typer.Option(
+        help="Certificate a tuned candidate must pass: paper (g1, g2, g3 < 1, Eqs. 15-19) | "
+        "loop (the direct loop gain < 1, less conservative)."
+    ),
+]
 
 
-def make_fitness(paper_fitness: bool, rise: float, settle: float, overshoot: float, sse: float):
-    """The fitness of ``--paper-fitness`` and the ``--spec-*`` options."""
+def make_fitness(
+    paper_fitness: bool,
+    rise: float,
+    settle: float,
+    overshoot: float,
+    sse: float,
+    certificate: str = "paper",
+):
+    """The fitness of ``--paper-fitness``, the ``--spec-*`` options and ``--certificate``."""
     from ..fitness import Fitness, Specification
 
+    for name, v in (
+        ("--spec-rise-time", rise),
+        ("--spec-settling-time", settle),
+        ("--spec-overshoot", overshoot),
+        ("--spec-steady-state-error", sse),
+    ):
+        if not (math.isfinite(v) and v > 0):
+            raise DesignError(f"{name} must be a positive, finite number, got {v:g}")
+    if certificate not in ("paper", "loop"):
+        raise DesignError(f"--certificate {certificate!r} is not one of paper, loop")
     spec = Specification(rise, settle, overshoot, sse)
-    return Fitness.paper(spec=spec) if paper_fitness else Fitness(spec=spec)
+    if paper_fitness:
+        return Fitness.paper(spec=spec, certificate=certificate)
+    return Fitness(spec=spec, certificate=certificate)
+
+
+def output_dir(text: str) -> Path:
+    """The ``--out`` directory as typed; an empty name is refused (``Path("")`` would
+    silently mean the current directory)."""
+    if not text.strip():
+        raise DesignError("--out is empty: give the name of a directory to write")
+    return Path(text)
+
+
+def check_angle(angle: float | None, what: str = "--angle") -> None:
+    """A contour angle must be a finite number of degrees within ±360."""
+    if angle is not None and not (math.isfinite(angle) and abs(angle) <= 360.0):
+        raise DesignError(f"{what} must be a finite angle within ±360 degrees, got {angle:g}")
+
+
+def check_sampling(duration: float, sample_time: float, what: str = "--sample-time") -> int:
+    """The sample time must be positive, finite and give 2 to ``MAX_SAMPLES`` samples in
+    the run (checked before the plants are discretised at it); returns ``K``."""
+    from ..scenarios import check_samples
+
+    if not (math.isfinite(sample_time) and sample_time > 0):
+        raise DesignError(
+            f"{what} must be a positive, finite number of seconds, got {sample_time:g}"
+        )
+    try:
+        return check_samples(duration, sample_time)
+    except DesignError as exc:
+        raise DesignError(f"{what} = {sample_time:.3g} s: {exc}") from None
+
+
+def generation_size(
+    optimizer: str, dim: int, parents: int | None, offspring: int | None, popsize: int | None
+) -> int:
+    """Candidates in one generation: EP's ``parents x offspring`` (paper 100 x 7), CMA-ES's
+    population (pycma's default ``4 + floor(3 ln n)``)."""
+    if optimizer == "ep":
+        return (parents or 100) * (offspring or 7)
+    return popsize or 4 + int(3 * math.log(dim))
+
+
+def tune_workload(
+    *,
+    samples: float,
+    optimizer: str,
+    dim: int,
+    generations: int | None,
+    evaluations: int | None,
+    parents: int | None,
+    offspring: int | None,
+    popsize: int | None,
+    runs: int = 1,
+    parallel: int = 1,
+    what: str = "the tuning run",
+) -> Any:
+    """The :class:`~dualaxis.workload.Workload` of a tune (``runs`` runs of the budget),
+    after refusing a budget smaller than one generation."""
+    from ..tuning import CMAES_EVALUATIONS
+    from ..workload import Workload
+
+    gen = generation_size(optimizer, dim, parents, offspring, popsize)
+    if evaluations is not None and evaluations < gen:
+        raise DesignError(
+            f"--evaluations {evaluations} is less than one generation of {optimizer} here "
+            f"({gen} candidates): give at least {gen}"
+        )
+    if evaluations is not None:
+        total = float(evaluations)
+    elif generations is not None:
+        total = float(generations) * gen
+    else:
+        total = float(CMAES_EVALUATIONS if optimizer == "cmaes" else 25 * gen)
+    return Workload(
+        samples=samples,
+        candidates=total * runs,
+        batch=gen,
+        series=1.0,  # the figures keep one run's time series
+        parallel=parallel,
+        what=what,
+    )

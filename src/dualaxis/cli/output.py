@@ -1,73 +1,180 @@
 """What the commands print: tables of an evaluation, a certificate, a comparison of tuned
-designs and a gain schedule, and the one-line error.
+designs and a gain schedule, verdicts, and the one-line error.
 
 Tables and progress go to stderr except the evaluation's (stdout), so ``--json`` leaves
 stdout holding just the JSON object.
+
+Everything is printed *literally*: both consoles have rich's markup, highlighting and
+emoji codes switched off, styles are applied with :class:`rich.text.Text` only, and
+progress columns that show names or paths are built with ``markup=False``. A design
+file called ``[v2].toml`` or ``a:b:c``, a path with ``[/`` in it, or any other user text
+is shown as typed, never interpreted.
 """
 
 from __future__ import annotations
 
-from typing import NoReturn
+import math
+from typing import Any, NoReturn
 
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 __all__ = [
     "console",
+    "eng",
     "err_console",
+    "error_line",
     "fail",
     "fmt",
+    "literal",
     "print_comparison",
     "print_evaluation",
     "print_schedule",
     "print_stability",
+    "print_verdict",
+    "progress_columns",
+    "si",
 ]
 
-console = Console()
-err_console = Console(stderr=True)
+
+def _console(stderr: bool) -> Console:
+    return Console(stderr=stderr, markup=False, highlight=False, emoji=False)
+
+
+console = _console(False)
+err_console = _console(True)
+
+# Control characters (a newline in a file name, an escape sequence) would break the
+# one-line error or drive the terminal: they are shown escaped, as Python writes them.
+_CONTROL = {c: repr(chr(c))[1:-1] for c in (*range(0x20), 0x7F)}
+
+
+def literal(text: Any) -> str:
+    """``str(text)`` with control characters escaped (``\\n``, ``\\x1b``, ...)."""
+    return str(text).translate(_CONTROL)
+
+
+def error_line(message: str) -> None:
+    """Print ``error: message`` on stderr: one line, never wrapped, printed literally."""
+    err_console.print(Text.assemble(("error:", "bold red"), " ", literal(message)), soft_wrap=True)
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
-    """Print ``error: message`` on stderr (one line, never wrapped) and exit with ``code``."""
-    err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    """Print ``error: message`` on stderr (:func:`error_line`) and exit with ``code``."""
+    error_line(message)
     raise typer.Exit(code)
 
 
-def fmt(v, scale=1.0, digits=4) -> str:
+def fmt(v: Any, scale: float = 1.0, digits: int = 4) -> str:
+    """A table cell: ``digits`` significant digits (``%.4g``), ``inf``/``-inf``/``nan`` for
+    non-finite numbers, ``—`` for a value that does not exist (``None``), yes/NO."""
     if v is None:
         return "—"
     if isinstance(v, bool):
         return "yes" if v else "NO"
-    return f"{v * scale:.{digits}g}"
+    x = float(v) * scale
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.{digits}g}"
 
 
-def print_stability(st: dict) -> None:
+def eng(v: Any, digits: int = 4) -> str:
+    """Engineering notation: a mantissa in [1, 1000) with ``digits`` significant digits and
+    an exponent that is a multiple of 3 (``2.221e-3``, ``90.25e-3``, ``1.623e3``)."""
+    if v is None:
+        return "—"
+    x = float(v)
+    if not math.isfinite(x):
+        return fmt(x)
+    if x == 0:
+        return "0"
+    e = 3 * math.floor(math.log10(abs(x)) / 3)
+    m = x / 10.0**e
+    decimals = max(0, digits - 1 - math.floor(math.log10(abs(m))))
+    text = f"{m:.{decimals}f}"
+    if abs(float(text)) >= 1000:  # rounding carried into the next group: 999.96 -> 1.000e3
+        e += 3
+        m = x / 10.0**e
+        text = f"{m:.{digits - 1}f}"
+    return text if e == 0 else f"{text}e{e}"
+
+
+_PREFIXES = ((1.0, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"))
+
+
+def si(v: Any, unit: str = "m", digits: int = 4) -> str:
+    """A length (or angle) with the SI prefix that suits its size: ``882.6 mm``,
+    ``4.25 µm``, ``12 nrad``; ``—`` if it does not exist."""
+    if v is None:
+        return "—"
+    x = float(v)
+    if not math.isfinite(x) or x == 0:
+        return f"{fmt(x)} {unit}"
+    for scale, prefix in _PREFIXES:
+        if abs(x) >= scale:
+            return f"{fmt(x / scale, digits=digits)} {prefix}{unit}"
+    return f"{fmt(x, digits=digits)} {unit}"  # below a nano-unit: rounding noise, plainly
+
+
+def progress_columns(label_field: str | None = None) -> list:
+    """Columns of a progress bar whose texts (names, paths, numbers) print literally."""
+    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
+
+    cols: list = []
+    if label_field is not None:
+        cols.append(TextColumn(label_field, markup=False, style="bold"))
+    cols += [
+        BarColumn(),
+        TextColumn("{task.description}", markup=False),
+        TimeElapsedColumn(),
+    ]
+    return cols
+
+
+# --------------------------------------------------------------------------- tables
+
+#: What each certificate quantity means, in the order printed.
+_STABILITY_ROWS = (
+    ("nominal_stable", "both PID loops stable without compensator"),
+    ("hinf_x", "‖H_x‖∞ = ‖G_px/(1+G_px G_cx)‖∞, m/V"),
+    ("hinf_y", "‖H_y‖∞, m/V"),
+    ("gamma_c", "compensator gain bound γ_c"),
+    ("gamma_eps", "gain bound of ε → d"),
+    ("g1", "Eq. 15, must be < 1"),
+    ("g2", "Eq. 17, must be < 1"),
+    ("g3", "Eq. 19, must be < 1"),
+    ("paper_certified", "g1, g2, g3 < 1"),
+    ("loop_gain", "direct small-gain certificate, must be < 1"),
+    ("loop_certified", "loop_gain < 1"),
+)
+
+
+def print_stability(st: dict, infinite: dict[str, str] | None = None) -> None:
+    """The certificate table. ``st`` holds the values with ``inf`` kept (not the JSON's
+    ``null``); ``infinite`` says why a quantity is infinite (printed beside it)."""
+    infinite = infinite or {}
     t = Table(title="Stability certificate", show_header=True)
     t.add_column("quantity")
     t.add_column("value", justify="right")
     t.add_column("meaning")
-    rows = [
-        ("nominal_stable", st["nominal_stable"], "both PID loops stable without compensator"),
-        ("hinf_x", st["hinf_x"], "‖H_x‖∞ = ‖G_px/(1+G_px G_cx)‖∞, m/V"),
-        ("hinf_y", st["hinf_y"], "‖H_y‖∞, m/V"),
-        ("gamma_c", st["gamma_c"], "compensator gain bound γ_c"),
-        ("gamma_eps", st.get("gamma_eps"), "gain bound of ε → d"),
-        ("g1", st["g1"], "Eq. 15, must be < 1"),
-        ("g2", st["g2"], "Eq. 17, must be < 1"),
-        ("g3", st["g3"], "Eq. 19, must be < 1"),
-        ("paper_certified", st.get("paper_certified"), "g1, g2, g3 < 1"),
-        ("loop_gain", st["loop_gain"], "direct small-gain certificate, must be < 1"),
-        ("loop_certified", st.get("loop_certified"), "loop_gain < 1"),
-    ]
+    rows = list(_STABILITY_ROWS)
     if st.get("coupled_stable") is not None:
-        rows.append(("coupled_stable", st["coupled_stable"], "exact / linearised coupled loop"))
-    for name, v, meaning in rows:
-        t.add_row(name, fmt(v), meaning)
+        rows.append(("coupled_stable", "exact / linearised coupled loop"))
+    for name, meaning in rows:
+        if name not in st:
+            continue
+        why = infinite.get(name)
+        t.add_row(name, fmt(st[name]), meaning + (f" — inf: {why}" if why else ""))
     console.print(t)
 
 
-def print_evaluation(res: dict) -> None:
+def print_evaluation(res: dict, stability: dict, infinite: dict[str, str]) -> None:
+    """Tables of ``Evaluation.to_dict()`` (``res``); the certificate from ``stability``
+    (``inf`` kept) with the reasons ``infinite``."""
     t = Table(title="Axis step metrics", show_header=True)
     t.add_column("axis")
     for col in ("rise time (s)", "settling 2 % (s)", "overshoot (%)", "steady-state error"):
@@ -83,26 +190,39 @@ def print_evaluation(res: dict) -> None:
             fmt(a["rise_time"]),
             fmt(a["settling_time"]),
             fmt(a["overshoot"]),
-            f"{fmt(a['steady_state_error'], 1e6)} µ{units[slot]}",
+            si(a["steady_state_error"], units[slot]),
         )
     console.print(t)
     c = res["contour_error"]
-    # Both axes in m: µm. Mixed axes (the polisher's phi in rad): micro-units of the axes.
-    u = "m" if units["x"] == units["y"] == "m" else "-units"
-    line = (
-        f"contour error (Eq. 1): max {fmt(c['max'], 1e6)} µ{u}, rms {fmt(c['rms'], 1e6)} µ{u}, "
-        f"IAE {fmt(c['iae'], 1e6)} µ{u}·s;  cross-covariance C_xy {fmt(res['cross_covariance'])}"
+    # Both axes in m: m. Mixed axes (the polisher's phi in rad): "units" of the axes.
+    u = "m" if units["x"] == units["y"] == "m" else "units"
+    console.print(
+        f"contour error (Eq. 1): max {si(c['max'], u)}, rms {si(c['rms'], u)}, "
+        f"IAE {si(c['iae'], u)}·s;  cross-covariance C_xy {fmt(res['cross_covariance'])}"
         + (" m²" if u == "m" else "")
     )
-    console.print(line, highlight=False)
     if "true_contour_error" in res:
         tc = res["true_contour_error"]
         console.print(
-            f"true (nearest-point) contour error: max {fmt(tc['max'], 1e6)} µ{u}, "
-            f"rms {fmt(tc['rms'], 1e6)} µ{u}",
-            highlight=False,
+            f"true (nearest-point) contour error: max {si(tc['max'], u)}, rms {si(tc['rms'], u)}"
         )
-    print_stability(res["stability"])
+    print_stability(stability, infinite)
+
+
+def print_verdict(
+    lines: list[tuple[bool | None, str]], title: str = "verdict", out: Console | None = None
+) -> None:
+    """A short verdict: one line per point, ``ok`` / ``NOT`` / ``note`` in front (on
+    stderr unless ``out`` is given)."""
+    out = out or err_console
+    out.print(Text(f"{title}:", style="bold"))
+    for good, text in lines:
+        mark = (
+            ("  note  ", "yellow")
+            if good is None
+            else (("  ok    ", "green") if good else ("  NOT   ", "bold red"))
+        )
+        out.print(Text.assemble(mark, literal(text)), soft_wrap=True)
 
 
 def print_comparison(names: list[str], rows: list[tuple[str, list]]) -> None:
@@ -110,19 +230,34 @@ def print_comparison(names: list[str], rows: list[tuple[str, list]]) -> None:
     t = Table(title="Tuned designs compared (same step, same seed)")
     t.add_column("")
     for name in names:
-        t.add_column(name, justify="right")
+        t.add_column(literal(name), justify="right")
     for label, vals in rows:
         t.add_row(label, *(fmt(v) for v in vals))
     err_console.print(t)
 
 
 def print_schedule(sched) -> None:
-    """Table 1 of a :class:`~dualaxis.tuning.GainSchedule`."""
-    t = Table(title="Gain schedule (Table 1)")
-    for c in ("θ (deg)", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y", "Ō", "spec x", "spec y"):
-        t.add_column(c, justify="right")
+    """Table 1 of a :class:`~dualaxis.tuning.GainSchedule`; gains in engineering notation
+    (``90.25e-3``), so that gains of very different sizes keep their digits."""
+    from rich import box
+
+    t = Table(
+        title="Gain schedule (Table 1)",
+        box=box.SIMPLE_HEAD,
+        padding=(0, 1),
+        collapse_padding=True,
+        pad_edge=False,
+    )
+    for c in ("θ°", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y", "Ō", "x met", "y met"):
+        t.add_column(c, justify="right", no_wrap=True)
     for a, g, f, m in zip(
         sched.angles_deg, sched.gains, sched.fitness, sched.spec_met, strict=True
     ):
-        t.add_row(f"{a:g}", *(f"{v:.4g}" for v in g), f"{f:.5g}", fmt(bool(m[0])), fmt(bool(m[1])))
-    err_console.print(t)
+        t.add_row(f"{a:g}", *(eng(v) for v in g), fmt(f), fmt(bool(m[0])), fmt(bool(m[1])))
+    width = err_console.width
+    need = t.__rich_measure__(err_console, err_console.options).maximum
+    if need > width and not err_console.is_terminal:
+        # Redirected output has no width to respect: never cut a number short.
+        Console(stderr=True, markup=False, highlight=False, emoji=False, width=need).print(t)
+    else:
+        err_console.print(t)

@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from ..errors import DesignError
-from .output import err_console, fail
+from .output import err_console, fail, literal
 
 __all__ = ["reproduce"]
 
 
 def reproduce(
-    out: Annotated[Path, typer.Option(help="Output directory (replaced atomically).")],
+    out: Annotated[str, typer.Option(help="Output directory (replaced atomically).")],
     quick: Annotated[
         bool, typer.Option("--quick", help="Fewer angles and generations (under 2 minutes).")
     ] = False,
@@ -28,14 +27,16 @@ def reproduce(
     from ..experiments import reproduce as run_reproduction
     from ..io.atomic import check_output_dir
     from ..report import write_report
+    from .options import output_dir
 
     try:
-        check_output_dir(out, "summary.json")
+        out_path = output_dir(out)
+        check_output_dir(out_path, "reproduce")
         settings = (Settings.quick if quick else Settings.full)(workers=workers, seed=seed)
         with Progress(
-            TextColumn("{task.description}"),
+            TextColumn("{task.description}", markup=False),
             BarColumn(),
-            TextColumn("{task.completed:.0f}/{task.total:.0f}"),
+            TextColumn("{task.completed:.0f}/{task.total:.0f}", markup=False),
             TimeElapsedColumn(),
             console=err_console,
         ) as progress:
@@ -47,7 +48,7 @@ def reproduce(
                 progress.update(tasks[name], completed=done, total=total)
 
             rep = run_reproduction(settings, cb)
-        write_report(rep, out)
+        write_report(rep, out_path)
     except DesignError as exc:
         fail(str(exc))
     counts = rep.counts()
@@ -56,4 +57,7 @@ def reproduce(
         + ", ".join(f"{n} {v}" for v, n in counts.items())
         + f" ({rep.run_time:.0f} s)"
     )
-    err_console.print(f"wrote {out}/report.md, report.html, summary.json, figures/, tables/")
+    err_console.print(
+        f"wrote {literal(out_path)}/report.md, report.html, summary.json, figures/, tables/",
+        soft_wrap=True,
+    )

@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps
-from .options import JsonOpt, SpecOvershoot, SpecRise, SpecSettle, SpecSSE, make_fitness
-from .output import err_console, fail, print_schedule
+from .options import (
+    DEFAULT_COMPENSATOR,
+    CertificateOpt,
+    JsonOpt,
+    SpecOvershoot,
+    SpecRise,
+    SpecSettle,
+    SpecSSE,
+    check_sampling,
+    make_fitness,
+    output_dir,
+    tune_workload,
+)
+from .output import err_console, fail, literal, print_schedule, progress_columns
 
 __all__ = ["schedule"]
 
@@ -19,7 +30,9 @@ def schedule(
     angles: Annotated[
         str, typer.Option(help="start:stop:step (inclusive) or a comma list, degrees.")
     ] = "-90:90:15",
-    compensator: Annotated[str, typer.Option(help="none | pid | neural.")] = "none",
+    compensator: Annotated[
+        str, typer.Option(help="none | pid | neural (pid: the PD cross-coupling controller).")
+    ] = DEFAULT_COMPENSATOR,
     optimizer: Annotated[str, typer.Option(help="cmaes (default) | ep.")] = "cmaes",
     seed: Annotated[int, typer.Option(help="Seed; each angle gets its own derived seed.")] = 0,
     generations: Annotated[
@@ -37,43 +50,75 @@ def schedule(
     paper_fitness: Annotated[
         bool, typer.Option("--paper-fitness", help="Eqs. 21-23 as printed.")
     ] = False,
+    certificate: CertificateOpt = "paper",
     spec_rise_time: SpecRise = 1.2,
     spec_settling_time: SpecSettle = 2.0,
     spec_overshoot: SpecOvershoot = 5.0,
     spec_steady_state_error: SpecSSE = 1e-3,
     form: Annotated[str, typer.Option(help="PID form: parallel | pi-d | i-pd.")] = "parallel",
+    sample_time: Annotated[float, typer.Option(help="Controller sample time, s.")] = 1e-3,
     out: Annotated[
-        Path,
+        str,
         typer.Option(
             help="Output directory (table1.csv, schedule.json, results.json, schedule.png)."
         ),
-    ] = Path("runs/schedule"),
+    ] = "runs/schedule",
     json_out: JsonOpt = False,
 ) -> None:
-    """Tune every angle and write the gain schedule (the paper's Table 1)."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    """Tune every angle in worker processes and write the gain schedule (the paper's
+    Table 1)."""
+    from rich.progress import Progress
 
     from ..io.atomic import check_output_dir
     from ..io.runs import write_schedule_run
     from ..tuning import parse_angles, tune_schedule
+    from ..workload import check, describe
 
     try:
-        check_output_dir(out, "schedule.json")
+        out_path = output_dir(out)
+        check_output_dir(out_path, "schedule")
         grid = parse_angles(angles)
-        with Progress(
-            TextColumn("[bold]schedule"),
-            BarColumn(),
-            TextColumn("{task.description}"),
-            TimeElapsedColumn(),
-            console=err_console,
-        ) as progress:
+        if isinstance(workers, bool) or workers < 1:
+            raise DesignError(f"workers must be a positive integer, got {workers!r}")
+        check_sampling(3.0, sample_time)
+        fitness = make_fitness(
+            paper_fitness,
+            spec_rise_time,
+            spec_settling_time,
+            spec_overshoot,
+            spec_steady_state_error,
+            certificate,
+        )
+        from ..compensators import make_compensator
+
+        dim = 6 + make_compensator(compensator).n_params
+        parallel = min(workers, grid.size)
+        work = check(
+            tune_workload(
+                samples=3.0 / sample_time + 1,
+                optimizer=optimizer,
+                dim=dim,
+                generations=generations,
+                evaluations=evaluations,
+                parents=parents,
+                offspring=offspring,
+                popsize=popsize,
+                runs=grid.size,
+                parallel=parallel,
+                what="the schedule",
+            ),
+            "use fewer angles, a smaller budget or a longer sample time",
+        )
+        if work.seconds > 60:
+            err_console.print(f"estimated work: {describe(work)}", soft_wrap=True)
+        with Progress(*progress_columns("schedule"), console=err_console) as progress:
             task = progress.add_task(f"0/{grid.size} angles", total=grid.size)
 
             def cb(angle, res):
                 progress.advance(task)
                 progress.update(
                     task,
-                    description=f"θ={angle:g}° Ō={res.fitness:.6g} spec {'met' if res.spec_met else 'NOT met'}",
+                    description=f"θ={angle:g}° Ō={res.fitness:.4g} spec {'met' if res.spec_met else 'NOT met'}",
                 )
 
             sched, results = tune_schedule(
@@ -87,20 +132,25 @@ def schedule(
                 n_offspring=offspring,
                 popsize=popsize,
                 form=form,
-                fitness=make_fitness(
-                    paper_fitness,
-                    spec_rise_time,
-                    spec_settling_time,
-                    spec_overshoot,
-                    spec_steady_state_error,
-                ),
+                sample_time=sample_time,
+                fitness=fitness,
                 workers=workers,
                 progress=cb,
             )
-        write_schedule_run(out, sched, results)
+        write_schedule_run(out_path, sched, results)
     except DesignError as exc:
         fail(str(exc))
     print_schedule(sched)
-    err_console.print(f"wrote {out}/table1.csv, schedule.json, results.json, schedule.png")
+    met = sum(1 for r in results if r.spec_met)
+    certified = sum(1 for r in results if r.certified)
+    err_console.print(
+        f"specification met at {met} of {len(results)} angles; certificate passed at "
+        f"{certified} of {len(results)}",
+        soft_wrap=True,
+    )
+    err_console.print(
+        f"wrote {literal(out_path)}/table1.csv, schedule.json, results.json, schedule.png",
+        soft_wrap=True,
+    )
     if json_out:
         typer.echo(dumps(sched.to_dict()))

@@ -1,5 +1,5 @@
 """``dualaxis tune``: options -> a tuning problem -> :func:`dualaxis.pipeline.tune_with_baseline`
--> a run directory."""
+-> a run directory, and a verdict."""
 
 from __future__ import annotations
 
@@ -10,16 +10,29 @@ import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps
-from .options import JsonOpt, SpecOvershoot, SpecRise, SpecSettle, SpecSSE, make_fitness
-from .output import err_console, fail, print_comparison
+from .options import (
+    DEFAULT_COMPENSATOR,
+    CertificateOpt,
+    JsonOpt,
+    SpecOvershoot,
+    SpecRise,
+    SpecSettle,
+    SpecSSE,
+    check_angle,
+    check_sampling,
+    make_fitness,
+    output_dir,
+    tune_workload,
+)
+from .output import err_console, fail, literal, print_comparison, print_verdict, progress_columns
 
 __all__ = ["tune"]
 
 OptDesign = Annotated[
     Path | None,
     typer.Argument(
-        help="Optional TOML design: its platform, sample time, PID forms/filters/limits and "
-        "step size/duration are kept. Without it: the paper's X-Y platform.",
+        help="Optional TOML design: its platform, sample time, PID forms/filters/limits, "
+        "compensator and step size/duration are kept. Without it: the paper's X-Y platform.",
         show_default=False,
     ),
 ]
@@ -33,13 +46,15 @@ def _tuning_problem(design: Path | None, angle, compensator, form, fitness, samp
     from ..tuning import TuningProblem, default_bounds
 
     if design is None:
+        h = 1e-3 if sample_time is None else sample_time
+        check_sampling(3.0, h)
         return (
             TuningProblem.paper(
                 angle,
-                compensator,
+                compensator or DEFAULT_COMPENSATOR,
                 form=form or "parallel",
                 fitness=fitness,
-                sample_time=1e-3 if sample_time is None else sample_time,
+                sample_time=h,
             ),
             "paper-xy",
         )
@@ -54,7 +69,7 @@ def _tuning_problem(design: Path | None, angle, compensator, form, fitness, samp
         )
     comp = make_compensator(compensator or d.system.compensator.kind)
     if comp.kind == d.system.compensator.kind:
-        comp = d.system.compensator  # keep its settings (N, hidden, ...)
+        comp = d.system.compensator  # keep its settings (N, hidden, integral action, ...)
     system = d.system.with_compensator(comp)
     sc = d.scenario
     scenario = StepScenario(sc.angle_deg if angle is None else angle, sc.amplitude, sc.duration)
@@ -73,10 +88,27 @@ def _progress_callback(progress, task, total, by_evaluations=False):
         progress.update(
             task,
             completed=min(done, total),
-            description=f"{budget}  best {rec.best_so_far:.6g}  step {rec.sigma_max:.3g}",
+            description=f"{budget}  best Ō {rec.best_so_far:.4g}  step {rec.sigma_max:.3g}",
         )
 
     return cb
+
+
+def verdict_lines(run, name: str = "") -> list:
+    """The verdict of one tuned run (:class:`~dualaxis.tuning.TuneResult`)."""
+    from .verdict import certificate_line, conditions_line, contour_line, spec_lines
+
+    prob, ev = run.problem, run.evaluation
+    sc = prob.scenario
+    lines = spec_lines(prob.system, ev.metrics, ev.verdicts, prob.fitness.spec, sc.amplitude)
+    lines += certificate_line(prob.system, ev.certificate, prob.fitness.certificate)
+    lines.append(contour_line(prob.system, ev.metrics))
+    extra = (
+        f"{run.settings['optimizer']}, {run.optimization.evaluations} evaluations, "
+        f"seed {run.seed}, fitness Ō = {run.fitness:.4g}"
+    )
+    lines.append(conditions_line(prob.system, sc, extra))
+    return lines
 
 
 def tune(
@@ -86,7 +118,12 @@ def tune(
         typer.Option(help="Contour angle θ of the step, degrees (default 15, or the design's)."),
     ] = None,
     compensator: Annotated[
-        str | None, typer.Option(help="none | pid | neural (default neural, or the design's).")
+        str | None,
+        typer.Option(
+            help=f"none | pid | neural (default: the design's, else {DEFAULT_COMPENSATOR}). "
+            "pid is the PD cross-coupling controller; integral action needs a design file "
+            "with ki and --certificate loop."
+        ),
     ] = None,
     optimizer: Annotated[
         str,
@@ -126,6 +163,7 @@ def tune(
             help="Eqs. 21-23 as printed: no contour-error term, certificate only as the Eq. 22 penalty.",
         ),
     ] = False,
+    certificate: CertificateOpt = "paper",
     spec_rise_time: SpecRise = 1.2,
     spec_settling_time: SpecSettle = 2.0,
     spec_overshoot: SpecOvershoot = 5.0,
@@ -138,27 +176,28 @@ def tune(
         typer.Option(help="Controller sample time without a design file, s (default 1e-3)."),
     ] = None,
     out: Annotated[
-        Path, typer.Option(help="Output directory (design.toml, result.json, PNG figures).")
-    ] = Path("runs/tune"),
+        str, typer.Option(help="Output directory (design.toml, result.json, PNG figures).")
+    ] = "runs/tune",
     json_out: JsonOpt = False,
 ) -> None:
-    """Tune PID gains (and compensator parameters) on a step along the line at θ."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    """Tune PID gains (and compensator parameters) on a step along the line at θ; ends
+    with a verdict (specification per axis, certificate, contour error)."""
+    from rich.progress import Progress
 
     from ..io.atomic import check_output_dir
     from ..io.runs import write_tune_run
     from ..pipeline import tune_with_baseline
-    from ..tuning import CMAES_EVALUATIONS
+    from ..tuning import CMAES_EVALUATIONS, check_certifiable
+    from ..workload import check, describe
 
     try:
-        check_output_dir(out, "result.json")
-        comp_kind = compensator
-        if comp_kind is None and design is None:
-            comp_kind = "neural"
+        out_path = output_dir(out)
+        check_output_dir(out_path, "tune")
+        check_angle(angle)
         problem, platform = _tuning_problem(
             design,
             15.0 if angle is None and design is None else angle,
-            comp_kind,
+            compensator,
             form,
             make_fitness(
                 paper_fitness,
@@ -166,6 +205,7 @@ def tune(
                 spec_settling_time,
                 spec_overshoot,
                 spec_steady_state_error,
+                certificate,
             ),
             sample_time,
         )
@@ -173,13 +213,26 @@ def tune(
             raise DesignError(
                 "--baseline compares with the uncompensated design: choose --compensator pid or neural"
             )
+        check_certifiable(problem, strict=True)
+        sc = problem.scenario
+        work = check(
+            tune_workload(
+                samples=sc.duration / problem.system.sample_time + 1,
+                optimizer=optimizer,
+                dim=problem.bounds.dim,
+                generations=generations,
+                evaluations=evaluations,
+                parents=parents,
+                offspring=offspring,
+                popsize=popsize,
+                runs=2 if baseline else 1,
+            ),
+            "reduce --evaluations / --generations, or use a longer sample time",
+        )
+        if work.seconds > 60:
+            err_console.print(f"estimated work: {describe(work)}", soft_wrap=True)
         with Progress(
-            TextColumn("[bold]{task.fields[name]}"),
-            BarColumn(),
-            TextColumn("{task.description}"),
-            TimeElapsedColumn(),
-            console=err_console,
-            transient=False,
+            *progress_columns("{task.fields[name]}"), console=err_console, transient=False
         ) as progress:
             by_evals = evaluations is not None or (optimizer == "cmaes" and generations is None)
             total = (evaluations or CMAES_EVALUATIONS) if by_evals else (generations or 25)
@@ -203,19 +256,16 @@ def tune(
                 platform=platform,
                 callbacks=callbacks,
             )
-        written = write_tune_run(out, result.runs)
+        written = write_tune_run(out_path, result.runs)
     except DesignError as exc:
         fail(str(exc))
-    if result.certificate_failed:
-        err_console.print(
-            "[bold red]WARNING:[/] the tuned design does NOT pass its stability certificate "
-            "(g1, g2, g3 < 1); see stability in result.json",
-            highlight=False,
-        )
     if baseline:
         print_comparison(list(result.runs), result.comparison())
+    print_verdict(verdict_lines(result.tuned), title=f"verdict ({result.name})")
     err_console.print(
-        f"wrote {out}/design.toml, result.json, step_x.png, step_y.png, contour_error.png, fitness.png"
+        f"wrote {literal(out_path)}/design.toml, result.json, step_x.png, step_y.png, "
+        "contour_error.png, fitness.png",
+        soft_wrap=True,
     )
     if json_out:
         typer.echo(dumps(written))

@@ -42,7 +42,7 @@ from ..contour import Path
 from ..controllers import FORMS, PIDStructure
 from ..errors import DesignError
 from ..plants import PRESETS, Plant
-from ..scenarios import StepScenario, TrajectoryScenario, tangent_angle
+from ..scenarios import StepScenario, TrajectoryScenario, check_samples, tangent_angle
 from ..system import DualAxisSystem
 from .atomic import atomic_write_text
 
@@ -85,12 +85,24 @@ class Table:
     def _key(self, key: str) -> str:
         return f"{self.name}.{key}" if self.name else key
 
+    def _missing(self, key: str, table: bool = False) -> DesignError:
+        """``key is missing``, naming an unknown key that looks like a typo of it."""
+        import difflib
+
+        what = f"[{self._key(key)}]" if table else self._key(key)
+        typo = difflib.get_close_matches(key, [str(k) for k in self.data], n=1, cutoff=0.6)
+        if typo:
+            return DesignError(
+                f"{what} is missing; the unknown key {self._key(typo[0])} looks like a typo of it"
+            )
+        return DesignError(f"{what} is missing")
+
     def number(
         self, key: str, default: Any = ..., *, positive=False, nonneg=False, allow_inf=False
     ):
         if key not in self.data:
             if default is ...:
-                raise DesignError(f"{self._key(key)} is missing")
+                raise self._missing(key)
             return default
         v = self.data.pop(key)
         if isinstance(v, bool) or not isinstance(v, int | float):
@@ -107,7 +119,7 @@ class Table:
     def string(self, key: str, default: Any = ..., choices=None) -> str:
         if key not in self.data:
             if default is ...:
-                raise DesignError(f"{self._key(key)} is missing")
+                raise self._missing(key)
             return default
         v = self.data.pop(key)
         if not isinstance(v, str):
@@ -119,7 +131,7 @@ class Table:
     def numbers(self, key: str, default: Any = ...) -> list[float]:
         if key not in self.data:
             if default is ...:
-                raise DesignError(f"{self._key(key)} is missing")
+                raise self._missing(key)
             return default
         v = self.data.pop(key)
         if not isinstance(v, list) or not all(
@@ -133,7 +145,7 @@ class Table:
 
     def matrix(self, key: str) -> list[list[float]]:
         if key not in self.data:
-            raise DesignError(f"{self._key(key)} is missing")
+            raise self._missing(key)
         v = self.data.pop(key)
         if not isinstance(v, list) or not v or not all(isinstance(r, list) for r in v):
             raise DesignError(f"{self._key(key)} must be a list of rows, got {v!r}")
@@ -153,7 +165,7 @@ class Table:
     def table(self, key: str, default: Any = ...) -> Table:
         if key not in self.data:
             if default is ...:
-                raise DesignError(f"[{self._key(key)}] is missing")
+                raise self._missing(key, table=True)
             return Table(default, self._key(key))
         return Table(self.data.pop(key), self._key(key))
 
@@ -338,7 +350,21 @@ def parse_design(data: dict, *, base_dir: FilePath | None = None) -> Design:
     comp, pc = _parse_compensator(top.table("compensator", {"kind": "none"}))
     scenario = _parse_scenario(top.table("scenario", {"kind": "step"}), base_dir)
     top.finish()
+    # The sampling first: discretising the plants at a sample time the scenario cannot
+    # use (1e308 s, 1e-300 s) would fail in the matrix exponential with a cryptic message.
+    check_samples(scenario.duration, h)
     system = DualAxisSystem(plant_x, plant_y, h, cx, cy, comp)
+    try:
+        with np.errstate(all="ignore"):
+            for d in (system.discrete_x, system.discrete_y):
+                if not all(np.all(np.isfinite(m)) for m in (d.A, d.B, d.C)):
+                    raise ValueError("the discrete plant matrices overflow")
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        if isinstance(exc, DesignError):
+            raise
+        raise DesignError(
+            f"cannot discretise the plants at sample_time = {h:.3g} s ({exc})"
+        ) from None
     params = system.check_params(np.array([*gx, *gy, *pc], dtype=float))[0]
     return Design(system=system, params=params, scenario=scenario, platform=preset)
 
@@ -347,7 +373,8 @@ def load_design(path: str | FilePath) -> Design:
     """Read and validate a TOML design file."""
     p = FilePath(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        # utf-8-sig: a byte-order mark (some Windows editors write one) is not TOML.
+        text = p.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise DesignError(f"design file {p} does not exist") from None
     except (OSError, UnicodeDecodeError) as exc:

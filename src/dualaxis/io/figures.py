@@ -19,10 +19,12 @@ from .atomic import atomic_file
 
 __all__ = [
     "contour_error_figure",
+    "contour_window",
     "fitness_history_figure",
     "save_png",
     "schedule_figure",
     "step_response_figure",
+    "transient_window",
 ]
 
 
@@ -35,9 +37,49 @@ def save_png(fig, path: str | Path, dpi: int = 120) -> None:
         plt.close(fig)
 
 
+def transient_window(runs: dict, axis: str | None = None) -> float:
+    """End of the time window that shows the transient: five times the latest 2 %
+    settling (or the last sample still outside the band) of any run, at least 20
+    samples, at most the run."""
+    end = 0.0
+    duration = 0.0
+    for res in runs.values():
+        t = np.asarray(res.t, float)
+        duration = max(duration, float(t[-1]))
+        for ax in (axis,) if axis else ("x", "y"):
+            y = np.asarray(getattr(res, ax)[0], float)
+            target = float(getattr(res.reference, ax)[-1])
+            scale = abs(target) if target != 0 else max(float(np.max(np.abs(y))), 1e-300)
+            outside = np.nonzero(np.abs(y - target) > 0.02 * scale)[0]
+            last = float(t[outside[-1]]) if outside.size else float(t[min(1, t.size - 1)])
+            end = max(end, 5.0 * last, 20.0 * float(t[1] - t[0]))
+    return min(end, duration) if duration > 0 else 1.0
+
+
+def contour_window(runs: dict) -> float:
+    """End of the window that shows the contour-error transient: 1.5 times the last
+    instant |ε| exceeds 5 % of its peak in any run, at least 20 samples, at most the run."""
+    end = 0.0
+    duration = 0.0
+    for res in runs.values():
+        t = np.asarray(res.t, float)
+        duration = max(duration, float(t[-1]))
+        mag = np.abs(np.asarray(res.contour_error[0], float))
+        peak = float(np.max(mag)) if mag.size else 0.0
+        above = np.nonzero(mag > 0.05 * peak)[0] if peak > 0 else np.zeros(0, int)
+        last = float(t[above[-1]]) if above.size else 0.0
+        end = max(end, 1.5 * last, 20.0 * float(t[1] - t[0]))
+    return min(end, duration) if duration > 0 else 1.0
+
+
 def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = None):
     """Position of one axis for each named run (``{name: SimulationResult}``, first
     candidate of each), with the reference and, if given, the spec's bands.
+
+    Two panels with linear time axes: the transient (up to five settling times) and the
+    distance from the target over the whole run on a logarithmic scale, where the
+    steady-state error and the settling show (a position plot cannot show a micrometre
+    beside a metre). Runs that coincide are drawn dashed over each other.
 
     Parameters
     ----------
@@ -46,71 +88,131 @@ def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = N
     axis
         ``"x"`` or ``"y"``.
     spec
-        A :class:`~dualaxis.fitness.Specification` to draw the 2 % band and the overshoot limit.
+        A :class:`~dualaxis.fitness.Specification` to draw the 2 % band, the overshoot
+        limit and the steady-state tolerance.
     label
         Axis label for the title (e.g. ``"X"``).
     """
-    fig, ax = plt.subplots(figsize=(7.5, 4.2), constrained_layout=True)
-    ref = None
-    for name, res in runs.items():
-        y = getattr(res, axis)[0]
-        ax.plot(res.t, y, label=name)
-        ref = getattr(res.reference, axis)
-        t = res.t
-    if ref is not None:
-        ax.plot(t, ref, "k--", lw=1, label="reference")
+    name = label or axis.upper()
+    fig, (ax0, ax1) = plt.subplots(
+        1, 2, figsize=(10.5, 4.2), constrained_layout=True, gridspec_kw={"width_ratios": [1, 1]}
+    )
+    t_end = transient_window(runs, axis)
+    ref = target = None
+    styles = ("-", "--", ":", "-.")
+    for k, (run_name, res) in enumerate(runs.items()):
+        y = np.asarray(getattr(res, axis)[0], float)
+        ref = np.asarray(getattr(res.reference, axis), float)
         target = float(ref[-1])
+        t = np.asarray(res.t, float)
+        win = t <= t_end
+        ls = styles[k % len(styles)]
+        ax0.plot(t[win], y[win], ls=ls, lw=1.6, label=run_name)
+        err = np.abs(y - target)
+        ax1.semilogy(t, np.where(err > 0, err, np.nan), ls=ls, lw=1.2, label=run_name)
+    if ref is not None and target is not None:
+        ax0.axhline(target, color="k", ls="--", lw=1, label="reference")
         if spec is not None and target != 0:
-            ax.axhspan(target * 0.98, target * 1.02, color="0.85", zorder=0, label="±2 % band")
-            ax.axhline(
+            ax0.axhspan(target * 0.98, target * 1.02, color="0.85", zorder=0, label="±2 % band")
+            ax0.axhline(
                 target * (1 + spec.overshoot / 100),
                 color="r",
                 ls=":",
                 lw=1,
                 label=f"{spec.overshoot:g} % overshoot limit",
             )
-    # Tuned drives rise in milliseconds on multi-second runs: a symmetric-log time axis
-    # shows the transient and the settled tail in one view.
-    ax.set_xscale("symlog", linthresh=0.05)
-    ax.set_xlim(left=0.0)
-    ax.set_xlabel("time (s, linear to 0.05 s, then logarithmic)")
-    ax.set_ylabel(f"{label or axis.upper()} position (m)")
-    ax.set_title(f"{label or axis.upper()}-axis step response")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right")
+            ax1.axhline(0.02 * abs(target), color="0.5", ls="--", lw=1, label="2 % band")
+            ax1.axhline(
+                spec.steady_state_error * abs(target),
+                color="r",
+                ls=":",
+                lw=1,
+                label=f"steady-state tolerance ({100 * spec.steady_state_error:g} %)",
+            )
+    ax0.set_xlim(0.0, t_end)
+    ax0.set_xlabel("time (s)")
+    ax0.set_ylabel(f"{name} position (m)")
+    ax0.set_title(f"{name}-axis step response: the first {t_end:.3g} s")
+    ax0.grid(True, alpha=0.3)
+    ax0.legend(loc="lower right", fontsize=8)
+    ax1.set_xlabel("time (s)")
+    ax1.set_ylabel("|target − position| (m, log scale)")
+    ax1.set_title("distance from the target, whole run")
+    ax1.grid(True, alpha=0.3, which="both")
+    ax1.legend(loc="upper right", fontsize=8)
     return fig
 
 
 def contour_error_figure(runs: dict, title: str = "Contour error (Eq. 1)"):
-    """Contour error over time in µm for each named run."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2), constrained_layout=True)
-    for name, res in runs.items():
-        ax.plot(res.t, 1e6 * res.contour_error[0], label=name)
-    ax.set_xlabel("time (s, linear to 0.05 s, then logarithmic)")
-    ax.set_ylabel("contour error ε (µm)")
-    ax.set_title(title)
-    ax.set_xscale("symlog", linthresh=0.05)
-    ax.set_xlim(left=0.0)
-    ax.grid(True, alpha=0.3)
-    ax.legend()
+    """Contour error for each named run: in µm over the transient (linear time) and its
+    magnitude over the whole run on a logarithmic scale."""
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10.5, 4.2), constrained_layout=True)
+    t_end = contour_window(runs)
+    styles = ("-", "--", ":", "-.")
+    for k, (name, res) in enumerate(runs.items()):
+        t = np.asarray(res.t, float)
+        eps = 1e6 * np.asarray(res.contour_error[0], float)
+        win = t <= t_end
+        ls = styles[k % len(styles)]
+        ax0.plot(t[win], eps[win], ls=ls, lw=1.6, label=name)
+        mag = np.abs(eps)
+        ax1.semilogy(t, np.where(mag > 0, mag, np.nan), ls=ls, lw=1.2, label=name)
+    ax0.axhline(0.0, color="k", lw=0.8)
+    ax0.set_xlim(0.0, t_end)
+    ax0.set_xlabel("time (s)")
+    ax0.set_ylabel("contour error ε (µm)")
+    ax0.set_title(f"{title}: the first {t_end:.3g} s")
+    ax0.grid(True, alpha=0.3)
+    ax0.legend(fontsize=8)
+    ax1.set_xlabel("time (s)")
+    ax1.set_ylabel("|ε| (µm, log scale)")
+    ax1.set_title("magnitude, whole run")
+    ax1.grid(True, alpha=0.3, which="both")
+    ax1.legend(fontsize=8)
     return fig
 
 
-def fitness_history_figure(histories: dict):
-    """Best and mean parent fitness per generation for each named run (``{name: dict}``
-    with ``generation``, ``best``, ``mean`` lists, as in ``result.json``)."""
+def fitness_history_figure(histories: dict, optimizers: dict | None = None):
+    """Fitness per evaluation count for each named run (``{name: dict}`` with
+    ``evaluations``, ``best``, ``mean`` lists, as in ``result.json``).
+
+    The solid line is the best fitness found so far (it never decreases); the thin line
+    the best of each generation, which drops whenever IPOP-CMA-ES restarts from a fresh
+    population (the best so far is kept). For EP (``optimizers[name] == "ep"``) the mean
+    fitness of the parents is drawn too, dashed; CMA-ES has no parents, and the mean of
+    its population (infeasible candidates count 0) says little, so it is not drawn.
+    """
+    optimizers = optimizers or {}
     fig, ax = plt.subplots(figsize=(7.5, 4.2), constrained_layout=True)
+    restarts = False
     for name, h in histories.items():
-        g = np.asarray(h["generation"], float)
+        x = np.asarray(h.get("evaluations") or h["generation"], float)
         best = np.array([np.nan if v is None else v for v in h["best"]], float)
-        mean = np.array([np.nan if v is None else v for v in h["mean"]], float)
-        (line,) = ax.plot(g, best, marker="o", ms=3, label=f"{name}: best")
-        ax.plot(g, mean, ls="--", color=line.get_color(), label=f"{name}: mean of parents")
-    ax.set_xlabel("generation")
+        so_far = np.fmax.accumulate(np.where(np.isnan(best), -np.inf, best))
+        so_far = np.where(np.isfinite(so_far), so_far, np.nan)
+        (line,) = ax.plot(x, so_far, lw=2, label=f"{name}: best so far")
+        ax.plot(
+            x,
+            best,
+            lw=0.8,
+            alpha=0.6,
+            color=line.get_color(),
+            label=f"{name}: best of each generation",
+        )
+        if optimizers.get(name) == "ep":
+            mean = np.array([np.nan if v is None else v for v in h["mean"]], float)
+            ax.plot(
+                x, mean, ls="--", lw=1, color=line.get_color(), label=f"{name}: mean of parents"
+            )
+        elif np.any(best[1:] < 0.5 * so_far[:-1]):
+            restarts = True
+    ax.set_xlabel("evaluations")
     ax.set_ylabel("fitness Ō (Eq. 23, dimensionless)")
-    ax.set_title("Fitness history")
+    ax.set_title(
+        "Fitness history" + (" (drops: IPOP restarts from a fresh population)" if restarts else "")
+    )
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     return fig
 
 

@@ -3,11 +3,13 @@ and interpolate the tuned gains by tangent angle (:class:`GainSchedule`)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+import signal
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
@@ -21,7 +23,7 @@ from ..io.atomic import atomic_write_text
 from ..io.jsonio import dumps, finite_or_none
 from .problem import TuningProblem
 from .result import package_versions
-from .tune import optimizer_settings, tune
+from .tune import check_certifiable, optimizer_settings, tune
 
 __all__ = ["AngleResult", "GainSchedule", "parse_angles", "tune_schedule"]
 
@@ -207,23 +209,103 @@ def _tune_one(job: dict[str, Any]) -> AngleResult:
     )
 
 
+#: Most angles a schedule may have (one tuning run each).
+MAX_ANGLES = 1000
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C is the main process's to handle (it stops the workers);
+    a worker that got it too would print a traceback of its own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT while worker processes are started: an ignored signal stays ignored
+    across ``exec``, and Python then installs no KeyboardInterrupt handler of its own, so
+    the workers never see a Ctrl-C, even while they import."""
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: nothing to protect
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes now (queued angles are dropped)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            p.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        with contextlib.suppress(OSError, ValueError, AttributeError, AssertionError):
+            p.join(timeout=2.0)
+            if p.is_alive():
+                p.kill()
+
+
+def _run_in_workers(
+    jobs: list[dict[str, Any]], workers: int, on_result: Callable[[AngleResult], None]
+) -> None:
+    """Tune ``jobs`` in ``workers`` spawned processes, calling ``on_result`` with each
+    result as it finishes.
+
+    An exception in this thread while waiting — Ctrl-C (KeyboardInterrupt), the CLI's
+    SIGTERM handler, an error raised by ``on_result`` or by a worker — terminates the
+    workers at once instead of waiting for every queued angle.
+    """
+    # "spawn", not fork: the kernel's OpenMP threads make fork() unsafe.
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(jobs)), mp_context=ctx, initializer=_ignore_sigint
+    )
+    try:
+        with _sigint_ignored():  # the workers start during submit
+            futures = [pool.submit(_tune_one, j) for j in jobs]
+        for fut in as_completed(futures):
+            on_result(fut.result())
+    except BaseException:
+        _stop_workers(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
 def parse_angles(spec: str) -> np.ndarray:
-    """``"-90:90:15"`` (start:stop:step, inclusive) or ``"0,15,30"`` -> angles in degrees."""
+    """``"-90:90:15"`` (start:stop:step, inclusive) or ``"0,15,30"`` -> angles in degrees;
+    at most :data:`MAX_ANGLES` of them."""
+    usage = f"angles {spec!r} must be start:stop:step (e.g. -90:90:15) or a comma list"
+    within = f"angles {spec!r} must be finite degrees within ±180"
     try:
         if ":" in spec:
             a, b, c = (float(v) for v in spec.split(":"))
-            if c <= 0 or b < a:
-                raise ValueError
-            n = math.floor((b - a) / c + 1e-9) + 1
-            out = a + c * np.arange(n)
+            values = [a, b]
         else:
-            out = np.array([float(v) for v in spec.split(",")])
+            values = [float(v) for v in spec.split(",")]
     except ValueError:
+        raise DesignError(usage) from None
+    if not all(math.isfinite(v) and abs(v) <= 180 for v in values):
+        raise DesignError(within)
+    if ":" in spec:
+        if not (math.isfinite(c) and c > 0) or b < a:
+            raise DesignError(usage)
+        count = math.floor((b - a) / c + 1e-9) + 1
+        if count > MAX_ANGLES:
+            raise DesignError(
+                f"angles {spec!r} make {count:.3g} angles, one tuning run each; more than "
+                f"{MAX_ANGLES} is refused: use a larger step"
+            )
+        out = a + c * np.arange(count)
+    else:
+        out = np.array(values)
+    if out.size > MAX_ANGLES:
         raise DesignError(
-            f"angles {spec!r} must be start:stop:step (e.g. -90:90:15) or a comma list"
-        ) from None
-    if out.size == 0 or not np.all(np.isfinite(out)) or np.any(np.abs(out) > 180):
-        raise DesignError(f"angles {spec!r} must be finite degrees within ±180")
+            f"angles {spec!r} list {out.size} angles; more than {MAX_ANGLES} is refused"
+        )
     if np.any(np.diff(np.sort(out)) == 0):
         raise DesignError(f"angles {spec!r} repeat an angle")
     return np.sort(out)
@@ -255,7 +337,9 @@ def tune_schedule(
     schedule is repeatable whatever the number of workers. ``progress(angle_deg, result)``
     is called as each angle finishes (in completion order).
     """
-    angles = np.sort(np.asarray(angles_deg, float))
+    angles = np.sort(np.asarray(angles_deg, float).reshape(-1))
+    if angles.size == 0:
+        raise DesignError("a gain schedule needs at least one angle")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise DesignError(f"seed must be a non-negative integer, got {seed!r}")
     for name, v in (("generations", generations), ("evaluations", evaluations)):
@@ -284,6 +368,17 @@ def tune_schedule(
     jobs = [{**base, "angle_deg": float(a), "seed": s} for a, s in zip(angles, seeds, strict=True)]
     # Validate the settings once in this process, so a bad option fails before forking.
     optimizer_settings(optimizer, n_parents, n_offspring, popsize, None)
+    check_certifiable(
+        TuningProblem.paper(
+            float(angles[0]),
+            compensator,
+            platform=platform,
+            sample_time=sample_time,
+            duration=duration,
+            form=form,
+            fitness=fitness,
+        )
+    )
     done: dict[float, AngleResult] = {}
     if workers == 1:
         for job in jobs:
@@ -295,16 +390,14 @@ def tune_schedule(
         # Each worker runs the compiled kernel on one thread so workers don't oversubscribe.
         env_threads = os.environ.get("NUMBA_NUM_THREADS")
         os.environ["NUMBA_NUM_THREADS"] = "1"
+
+        def collect(out: AngleResult) -> None:
+            done[out.angle_deg] = out
+            if progress:
+                progress(out.angle_deg, out)
+
         try:
-            # "spawn", not fork: the kernel's OpenMP threads make fork() unsafe.
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-                futures = [pool.submit(_tune_one, j) for j in jobs]
-                for fut in as_completed(futures):
-                    out = fut.result()
-                    done[out.angle_deg] = out
-                    if progress:
-                        progress(out.angle_deg, out)
+            _run_in_workers(jobs, workers, collect)
         finally:
             if env_threads is None:
                 os.environ.pop("NUMBA_NUM_THREADS", None)

@@ -97,10 +97,15 @@ _CURVES = (("ours_none", "--"), ("ours_neural", "-"), ("ours_neural_alt", ":"))
 def case2_figures(settings: Settings, sims: dict[str, SimulationResult]) -> list[FigureItem]:
     """Fig. 7 (step responses) and the contour error with the compensator's output, from
     the designs' time series ``sims`` (:func:`~.measure.measure_designs`)."""
+    from ...io.figures import contour_window, transient_window
     from ..plotting import new_figure
 
     a = settings.case2_angle
     tx, ty = StepScenario(a, 1.0, settings.step_duration).targets
+    drawn = {key: sims[key] for key, _ in _CURVES if key in sims}
+    # The tuned loops settle in milliseconds of a multi-second run: show the transient.
+    t_step = transient_window(drawn) if drawn else settings.step_duration
+    t_eps = contour_window(drawn) if drawn else settings.step_duration
     fig, axes = new_figure(1, 2, size=(11, 4))
     for k, (ax, nm, tgt) in enumerate(((axes[0][0], "x", tx), (axes[0][1], "y", ty))):
         for key, style in _CURVES:
@@ -110,7 +115,8 @@ def case2_figures(settings: Settings, sims: dict[str, SimulationResult]) -> list
             ax.plot(s.t, getattr(s, nm)[0] / tgt, style, label=_DESIGN_LABELS[key])
         ax.axhline(1.05, color="C3", lw=0.8, ls="--", label="5 % overshoot limit")
         ax.axhspan(0.98, 1.02, color="0.85", label="2 % band")
-        ax.set_xlabel("time (s)")
+        ax.set_xlim(0.0, t_step)
+        ax.set_xlabel(f"time (s; the first {t_step:.3g} s of {settings.step_duration:g} s)")
         ax.set_ylabel(f"{nm.upper()} position / commanded ({tgt:.4g} m)")
         ax.set_title(f"({'ab'[k]}) {nm.upper()} axis, θ = {a:g}°")
         ax.grid(True, alpha=0.3)
@@ -135,7 +141,8 @@ def case2_figures(settings: Settings, sims: dict[str, SimulationResult]) -> list
     axes[0][1].set_ylabel("compensator output d (V)")
     axes[0][1].set_title("(b) compensator output")
     for ax in (axes[0][0], axes[0][1]):
-        ax.set_xlabel("time (s)")
+        ax.set_xlim(0.0, t_eps)
+        ax.set_xlabel(f"time (s; the first {t_eps:.3g} s of {settings.step_duration:g} s)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
     figs.append(

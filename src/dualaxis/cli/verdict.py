@@ -1,0 +1,193 @@
+"""The short verdict that ends ``evaluate`` and every ``tune``: is the specification met
+per axis, does the certificate pass, how large is the contour error, and under which
+conditions. Each line is ``(good, text)`` with ``good`` ``True``/``False`` or ``None``
+for a plain note (see :func:`dualaxis.cli.output.print_verdict`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .output import eng, fmt, si
+
+__all__ = [
+    "certificate_line",
+    "conditions_line",
+    "contour_line",
+    "infinite_reasons",
+    "spec_lines",
+]
+
+Line = tuple[bool | None, str]
+
+
+def _unit(system: Any, slot: str) -> str:
+    return str(getattr(getattr(system, f"plant_{slot}"), "unit", "m"))
+
+
+def _axis_name(system: Any, slot: str) -> str:
+    name = str(getattr(system, f"plant_{slot}").name)
+    return slot.upper() if name.upper() == slot.upper() else f"{slot.upper()} ({name})"
+
+
+def spec_lines(
+    system: Any, metrics: Any, verdicts: dict, spec: Any, amplitude: float
+) -> list[Line]:
+    """One line per axis: met, or which criteria fail and by how much."""
+    lines: list[Line] = []
+    limits = (
+        f"rise < {spec.rise_time:g} s, 2 % settling < {spec.settling_time:g} s, "
+        f"overshoot < {spec.overshoot:g} %, steady-state error < {100 * spec.steady_state_error:g} % "
+        "of the step"
+    )
+    for slot in ("x", "y"):
+        a = getattr(metrics, slot)
+        v = verdicts[slot]
+        name = _axis_name(system, slot)
+        unit = _unit(system, slot)
+        if not bool(a.commanded[0]):
+            what = "not commanded (holds its position)"
+        else:
+            what = "commanded"
+        if bool(v["met"][0]):
+            lines.append((True, f"specification met on {name}, {what} ({limits})"))
+            continue
+        bad = []
+        rt, st = float(a.rise_time[0]), float(a.settling_time[0])
+        if not bool(v["rise_time"][0]):
+            bad.append(
+                f"rise time {fmt(rt, digits=3)} s ≥ {spec.rise_time:g} s"
+                if math.isfinite(rt)
+                else "never rises to 90 % of the step"
+            )
+        if not bool(v["settling_time"][0]):
+            bad.append(
+                f"settling time {fmt(st, digits=3)} s ≥ {spec.settling_time:g} s"
+                if math.isfinite(st)
+                else "never settles in the ±2 % band"
+            )
+        if not bool(v["overshoot"][0]):
+            bad.append(f"overshoot {fmt(a.overshoot[0], digits=3)} % ≥ {spec.overshoot:g} %")
+        if not bool(v["steady_state_error"][0]):
+            e = float(a.steady_state_error[0])
+            share = 100 * e / abs(amplitude)
+            bad.append(
+                f"steady-state error {si(e, unit, 3)} ({fmt(share, digits=3)} % of the step) "
+                f"≥ {100 * spec.steady_state_error:g} %"
+            )
+        lines.append((False, f"specification NOT met on {name}: " + "; ".join(bad)))
+    return lines
+
+
+def certificate_line(system: Any, cert: Any, certificate: str = "paper") -> list[Line]:
+    """Whether the certificates pass, with their numbers: the one ``certificate`` names
+    (``"paper"``: g1-g3; ``"loop"``: the direct loop gain) first, then the other."""
+    nominal = bool(cert.nominal_stable[0])
+    if not system.compensator.active:
+        return [
+            (
+                nominal,
+                "no compensator: the certificate is nominal stability, "
+                + ("both PID loops are stable" if nominal else "a PID loop is UNSTABLE"),
+            )
+        ]
+    g = [float(getattr(cert, k)[0]) for k in ("g1", "g2", "g3")]
+    gs = ", ".join(f"g{i + 1} = {fmt(v, digits=3)}" for i, v in enumerate(g))
+    paper_ok = bool(cert.paper_certified[0])
+    paper = (
+        paper_ok,
+        f"the paper's certificate {'passes' if paper_ok else 'does NOT pass'}: {gs} (each must be < 1)",
+    )
+    loop_gain = float(cert.loop_gain[0])
+    if math.isnan(loop_gain):  # not computed (the tuner's screening path)
+        return [paper]
+    loop_ok = bool(cert.loop_certified[0])
+    loop = (
+        loop_ok,
+        f"the direct loop-gain certificate {'passes' if loop_ok else 'does NOT pass'}: "
+        f"loop gain {fmt(loop_gain, digits=3)} (must be < 1)",
+    )
+    return [loop, paper] if certificate == "loop" else [paper, loop]
+
+
+def contour_line(system: Any, metrics: Any) -> Line:
+    c = metrics.contour
+    units = {_unit(system, s) for s in ("x", "y")}
+    u = units.pop() if len(units) == 1 else "-units"
+    return (
+        None,
+        f"contour error (Eq. 1): max {si(float(c['max'][0]), u, 3)}, "
+        f"IAE {si(float(c['iae'][0]), u, 3)}·s",
+    )
+
+
+def conditions_line(system: Any, scenario: Any, extra: str = "") -> Line:
+    """The conditions the numbers hold under: the move, its duration and the sample time."""
+    sc = scenario
+    h = system.sample_time
+    unit = _unit(system, "x")
+    if getattr(sc, "kind", "") == "step":
+        move = f"a {fmt(sc.amplitude, digits=4)} {unit} step along {fmt(sc.angle_deg)}°"
+    else:
+        move = f"the {getattr(sc, 'name', 'trajectory')} trajectory"
+    text = f"conditions: {move}, {fmt(sc.duration)} s at a sample time of {eng(h, 3)} s"
+    if system.compensator.active:
+        text += f", {system.compensator.kind} compensator"
+    else:
+        text += ", no compensator"
+    return None, text + (f"; {extra}" if extra else "")
+
+
+def infinite_reasons(system: Any, cert: Any, i: int = 0) -> dict[str, str]:
+    """Why each infinite certificate quantity of candidate ``i`` is infinite."""
+    out: dict[str, str] = {}
+
+    def val(name: str) -> float:
+        return float(np.asarray(getattr(cert, name))[i])
+
+    nominal = {s: bool(np.asarray(getattr(cert, f"nominal_stable_{s}"))[i]) for s in ("x", "y")}
+    for s in ("x", "y"):
+        if math.isinf(val(f"hinf_{s}")):
+            out[f"hinf_{s}"] = (
+                f"the {s.upper()} loop is unstable without compensator"
+                if not nominal[s]
+                else "the norm overflows double precision (extreme gains)"
+            )
+    comp = system.compensator
+    if math.isinf(val("gamma_eps")):
+        if getattr(comp, "integral", False):
+            out["gamma_eps"] = "integral action: ki h z/(z-1) has unbounded gain at zero frequency"
+        else:
+            out["gamma_eps"] = "the compensator's gain from ε to d is unbounded"
+    if math.isinf(val("gamma_c")):
+        out["gamma_c"] = "the compensator's parameters overflow double precision"
+    unstable = [s.upper() for s in ("x", "y") if not nominal[s]]
+    for k, (hname, own) in {
+        "g1": ("hinf_x", None),
+        "g2": ("hinf_y", None),
+        "g3": (None, None),
+    }.items():
+        del own
+        if not math.isinf(val(k)):
+            continue
+        if unstable:
+            out[k] = f"the {' and '.join(unstable)} loop is not nominally stable"
+        elif "gamma_eps" in out:
+            out[k] = "γ_ε is infinite"
+        elif k == "g3" and (val("g1") >= 1 or val("g2") >= 1):
+            out[k] = "Eq. 19 is defined only when g1 < 1 and g2 < 1"
+        elif hname is not None and hname in out:
+            out[k] = f"‖H_{hname[-1]}‖∞ is infinite"
+        else:
+            out[k] = "the product overflows double precision"
+    if math.isinf(val("loop_gain")):
+        if unstable:
+            out["loop_gain"] = f"the {' and '.join(unstable)} loop is not nominally stable"
+        elif "gamma_eps" in out:
+            out["loop_gain"] = "the angle varies and the bound goes through γ_ε, which is infinite"
+        else:
+            out["loop_gain"] = "the gain overflows double precision"
+    return out
