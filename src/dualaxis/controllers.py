@@ -134,6 +134,24 @@ def _clip_symmetric_compiled(u, limit):
     return impl
 
 
+def clip(u, low, high):
+    """``u`` limited to ``[low, high]``; NaN passes through, as with ``np.clip``."""
+    return np.minimum(np.maximum(u, low), high)
+
+
+@overload(clip)  # scalars only: LLVM inlines it (numba's IR inliner warns on it)
+def _clip_compiled(u, low, high):
+    def impl(u, low, high):  # pragma: no cover - compiled
+        v = u
+        if u > high:
+            v = high
+        elif u < low:
+            v = low
+        return v
+
+    return impl
+
+
 @register_jitable(inline="always")
 def filtered_derivative(prev, v, v_prev, filter_time, h):
     """One backward-Euler step of ``s / (1 + Tf s)``: ``(Tf D[k-1] + v[k] - v[k-1]) / (Tf + h)``.

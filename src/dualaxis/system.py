@@ -12,13 +12,14 @@ which is the paper's individual ``k_i = [k_PID, k_NN]`` (Section 3.2).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
 
 from .compensators import Compensator, NoCompensator
 from .controllers import PIDStructure, check_gains
+from .drive import Drive
 from .errors import DesignError
 from .plants import DiscretePlant, Plant, discretize
 
@@ -41,6 +42,9 @@ class DualAxisSystem:
         Fixed PID structure per axis.
     compensator
         Structure of the compensator ``C_c``.
+    drive_x, drive_y
+        Actuator and sensor of each axis (DAC, slew limit, delay, encoder, noise); ideal
+        by default.
     """
 
     plant_x: Plant
@@ -49,6 +53,8 @@ class DualAxisSystem:
     controller_x: PIDStructure = field(default_factory=PIDStructure)
     controller_y: PIDStructure = field(default_factory=PIDStructure)
     compensator: Compensator = field(default_factory=NoCompensator)
+    drive_x: Drive = field(default_factory=Drive)
+    drive_y: Drive = field(default_factory=Drive)
 
     def __post_init__(self) -> None:
         h = self.sample_time
@@ -92,11 +98,10 @@ class DualAxisSystem:
         return p[:, 0:3], p[:, 3:6], p[:, 6:]
 
     def with_compensator(self, compensator: Compensator) -> DualAxisSystem:
-        return DualAxisSystem(
-            self.plant_x,
-            self.plant_y,
-            self.sample_time,
-            self.controller_x,
-            self.controller_y,
-            compensator,
-        )
+        """The same loop with another compensator structure."""
+        return replace(self, compensator=compensator)
+
+    @property
+    def ideal_drives(self) -> bool:
+        """Whether both drives are ideal (no DAC, slew limit, delay, encoder or noise)."""
+        return self.drive_x.ideal and self.drive_y.ideal

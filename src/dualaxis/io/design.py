@@ -40,6 +40,7 @@ import numpy as np
 from ..compensators import KINDS, Compensator, compensator_class
 from ..contour import Path
 from ..controllers import FORMS, PIDStructure
+from ..drive import Drive
 from ..errors import DesignError
 from ..plants import PRESETS, Plant
 from ..scenarios import StepScenario, TrajectoryScenario, tangent_angle
@@ -184,6 +185,26 @@ def _parse_controller(t: Table) -> tuple[PIDStructure, list[float]]:
     c = t.number("c", None)
     t.finish()
     return PIDStructure(form=form, derivative_filter=n, output_limit=u_max, b=b, c=c), gains
+
+
+def _parse_drive(t: Table) -> Drive:
+    """``[drive.x]`` / ``[drive.y]``: DAC, slew limit, delay, encoder, noise (all optional)."""
+    bits = t.number("dac_bits", None, positive=True)
+    if bits is not None and bits != int(bits):
+        raise DesignError(f"{t.name}.dac_bits must be a whole number of bits, got {bits!r}")
+    delay = t.number("delay", 0.0, nonneg=True)
+    seed = t.number("noise_seed", 0.0, nonneg=True)
+    drive = Drive(
+        dac_bits=None if bits is None else int(bits),
+        dac_range=t.number("dac_range", 10.0, positive=True),
+        slew_rate=t.number("slew_rate", None, positive=True),
+        delay=int(delay) if delay == int(delay) else -1,
+        encoder_resolution=t.number("encoder_resolution", None, positive=True),
+        noise_std=t.number("noise_std", 0.0, nonneg=True),
+        noise_seed=int(seed) if seed == int(seed) else -1,
+    )
+    t.finish()
+    return drive
 
 
 def _parse_compensator(t: Table) -> tuple[Compensator, list[float]]:
@@ -336,9 +357,13 @@ def parse_design(data: dict, *, base_dir: FilePath | None = None) -> Design:
     cy, gy = _parse_controller(ct.table("y"))
     ct.finish()
     comp, pc = _parse_compensator(top.table("compensator", {"kind": "none"}))
+    dt = top.table("drive", {})
+    drive_x = _parse_drive(dt.table("x", {}))
+    drive_y = _parse_drive(dt.table("y", {}))
+    dt.finish()
     scenario = _parse_scenario(top.table("scenario", {"kind": "step"}), base_dir)
     top.finish()
-    system = DualAxisSystem(plant_x, plant_y, h, cx, cy, comp)
+    system = DualAxisSystem(plant_x, plant_y, h, cx, cy, comp, drive_x, drive_y)
     params = system.check_params(np.array([*gx, *gy, *pc], dtype=float))[0]
     return Design(system=system, params=params, scenario=scenario, platform=preset)
 
@@ -386,6 +411,9 @@ def design_to_dict(design: Design) -> dict:
         "y": _controller_dict(s.controller_y, p[3:6]),
     }
     out["compensator"] = s.compensator.as_dict(p[6:][None, :] if s.compensator.n_params else None)
+    drives = {a: dr.as_dict() for a, dr in (("x", s.drive_x), ("y", s.drive_y)) if dr.as_dict()}
+    if drives:
+        out["drive"] = drives
     out["scenario"] = design.scenario.as_dict()
     return out
 

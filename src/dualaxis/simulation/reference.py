@@ -3,8 +3,11 @@
 One call simulates ``B`` candidates (rows of a parameter population) on the same
 plants and scenario. At each sample ``k``: measure ``y[k] = C x[k]``, form the tracking
 errors and the contour error (Eq. 1 with ``theta[k]``), run the compensator and the two
-2-DOF PIDs, add ``+C_x d`` / ``-C_y d`` (Eq. 3), saturate, and hold ``u[k]`` over
-``[t_k, t_{k+1})`` through the exact ZOH plant. There is no computation delay.
+2-DOF PIDs, add ``+C_x d`` / ``-C_y d`` (Eq. 3), saturate, pass the command through
+each axis's drive (:class:`~dualaxis.drive.Drive`: DAC, slew limit, optional one-sample
+delay) and hold it over ``[t_k, t_{k+1})`` through the exact ZOH plant. The controller
+sees the encoder's reading (quantised, with noise); the recorded positions, errors and
+contour error are the true ones. With ideal drives (the default) both coincide.
 
 :func:`simulate_reference` is written for clarity and is what the compiled kernel
 (:mod:`dualaxis.simulation.kernel`) is tested against; both follow exactly this update
@@ -21,6 +24,7 @@ import numpy as np
 
 from ..contour import line_contour_error
 from ..controllers import PIDStructure, pid_law
+from ..drive import Drive, applied, measured
 from ..errors import DesignError
 from ..scenarios import Reference
 from ..system import DualAxisSystem
@@ -49,6 +53,28 @@ class _PID:
             r, y, feedforward, self.integral, self.deriv, self.v_prev,
         )  # fmt: skip
         return u
+
+
+class _Actuator:
+    """Batched state of one drive's output chain (DAC, slew limit, delay)."""
+
+    def __init__(self, drive: Drive, nb: int, h: float):
+        self.step, self.high = drive.dac_step, drive.dac_limits()[1]
+        self.low = drive.dac_limits()[0]
+        self.max_step = drive.max_step(h)
+        self.delay = drive.delay
+        self.previous = np.zeros(nb)  # the last applied command, V
+        self.held = np.zeros(nb)  # with a delay: the command waiting for the next sample
+
+    def step_command(self, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(applied, plant input)``: the amplifier output now, and what the plant gets
+        over this sample (the previous sample's with a one-sample delay)."""
+        u = applied(command, self.previous, self.step, self.low, self.high, self.max_step)
+        self.previous = u
+        if self.delay:
+            plant_input, self.held = self.held, u
+            return u, plant_input
+        return u, u
 
 
 def check_schedule(scheduled_gains: Any, nk: int) -> np.ndarray | None:
@@ -106,6 +132,10 @@ def simulate_reference(
     pid_y = _PID(gy, system.controller_y, h)
     comp = system.compensator
     comp_state = comp.reference_init(pc, h)
+    drives = (system.drive_x, system.drive_y)
+    act_x, act_y = (_Actuator(dr, nb, h) for dr in drives)
+    noise_x, noise_y = (dr.noise(nk) for dr in drives)
+    res_x, res_y = (dr.encoder_resolution or 0.0 for dr in drives)
 
     sx = np.zeros((nb, px.order))
     sy = np.zeros((nb, py.order))
@@ -115,27 +145,33 @@ def simulate_reference(
         if sched is not None:
             pid_x.kp, pid_x.ki, pid_x.kd = sched[k, 0], sched[k, 1], sched[k, 2]
             pid_y.kp, pid_y.ki, pid_y.kd = sched[k, 3], sched[k, 4], sched[k, 5]
-        yx = sx @ px.C
+        yx = sx @ px.C  # the true positions
         yy = sy @ py.C
-        ex = ref.x[k] - yx
-        ey = ref.y[k] - yy
-        eps = line_contour_error(ex, ey, sin_t[k], cos_t[k])
-        d = comp.reference_step(comp_state, pc, eps)
-        ux = pid_x.step(ref.x[k], yx, sin_t[k] * d)
-        uy = pid_y.step(ref.y[k], yy, -cos_t[k] * d)
+        # What the controller sees: the encoder's reading (exact for an ideal drive).
+        mx = measured(yx, noise_x[k], res_x)
+        my = measured(yy, noise_y[k], res_y)
+        ex = ref.x[k] - mx
+        ey = ref.y[k] - my
+        eps_seen = line_contour_error(ex, ey, sin_t[k], cos_t[k])
+        d = comp.reference_step(comp_state, pc, eps_seen)
+        ux, in_x = act_x.step_command(pid_x.step(ref.x[k], mx, sin_t[k] * d))
+        uy, in_y = act_y.step_command(pid_y.step(ref.y[k], my, -cos_t[k] * d))
+        # The reported errors are the tool's: from the true positions.
+        tex, tey = ref.x[k] - yx, ref.y[k] - yy
+        eps = line_contour_error(tex, tey, sin_t[k], cos_t[k])
         for name, val in (
             ("x", yx),
             ("y", yy),
-            ("e_x", ex),
-            ("e_y", ey),
+            ("e_x", tex),
+            ("e_y", tey),
             ("eps", eps),
             ("u_x", ux),
             ("u_y", uy),
             ("d", d),
         ):
             out[name][:, k] = val
-        sx = sx @ px.A.T + ux[:, None] * px.B
-        sy = sy @ py.A.T + uy[:, None] * py.B
+        sx = sx @ px.A.T + in_x[:, None] * px.B
+        sy = sy @ py.A.T + in_y[:, None] * py.B
     return SimulationResult(
         t=ref.t,
         reference=ref,

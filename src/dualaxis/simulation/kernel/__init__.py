@@ -112,6 +112,8 @@ def _pack(
         _f64(np.cos(theta)),
         _f64(_trapezoid_weights(ref.t)),
         np.zeros((0, 6)) if sched is None else _f64(sched),
+        _f64(np.stack([system.drive_x.settings(h), system.drive_y.settings(h)])),
+        _f64(np.stack([system.drive_x.noise(ref.t.size), system.drive_y.noise(ref.t.size)])),
     )
     return ref, kernel_for(stage, comp.kind), args
 

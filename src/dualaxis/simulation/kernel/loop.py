@@ -7,9 +7,9 @@ and caches on disk — one specialised loop per compensator kind, with the compe
 update inlined. The names bound here (the ``none`` compensator's) only make this file a
 valid module; the package never calls this module's ``kernel`` directly.
 
-Each sample ``k``: reference -> sensor -> errors and Eq. 1 -> compensator -> two PIDs
-with the Eq. 3 feed-forward -> output (time series, or metrics accumulated in the pass)
--> plant. Exactly the update order of
+Each sample ``k``: reference -> sensor (encoder, noise) -> errors and Eq. 1 ->
+compensator -> two PIDs with the Eq. 3 feed-forward -> actuator (DAC, slew limit, delay)
+-> output (time series, or metrics accumulated in the pass) -> plant. Exactly the update order of
 :func:`dualaxis.simulation.reference.simulate_reference`, with the same floating-point
 expressions, so the two agree to rounding.
 """
@@ -22,11 +22,13 @@ from numba import njit, prange
 from dualaxis.compensators.none import NoCompensator
 from dualaxis.simulation.kernel.metrics_pass import metrics_finish, metrics_init, metrics_step
 from dualaxis.simulation.kernel.stages import (
+    actuate,
     errors,
     measure,
     pid_axis,
     plant_update,
     record_series,
+    sense,
 )
 
 _DEFAULT = NoCompensator().compiled()
@@ -42,7 +44,7 @@ SERIES, METRICS = 0, 1
 @njit(cache=True, fastmath=False, error_model="numpy")
 def block(
     i0, i1, ax, bx, cx, ay, by, cy, gains, ctrl, pc, csettings, h,
-    t, rx, ry, sn, cs, tw, gain_sched, mode, targets, out, raw,
+    t, rx, ry, sn, cs, tw, gain_sched, drive, noise, mode, targets, out, raw,
 ):  # fmt: skip
     """Simulate candidates ``i0 .. i1-1`` together: time outside, candidates inside.
 
@@ -94,6 +96,28 @@ def block(
     eps, d, ux, uy = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     ws = compensator_init(cp, csettings, n)
     ma, acc = metrics_init(n)
+    # The drives (see dualaxis.drive): with an ideal sensor the controller sees the true
+    # positions, with an ideal actuator the plant gets the command; the arrays are then
+    # shared and the stages skipped, so an ideal drive costs nothing.
+    drive_x, drive_y = drive[0].copy(), drive[1].copy()
+    sensing = drive_x[4] > 0.0 or drive_y[4] > 0.0
+    for k in range(nk):
+        if noise[0, k] != 0.0 or noise[1, k] != 0.0:
+            sensing = True
+            break
+    acting = False
+    for a in range(2):
+        dr = drive[a]
+        if dr[0] > 0.0 or dr[1] > -np.inf or dr[2] < np.inf or dr[3] < np.inf or dr[5] > 0:
+            acting = True
+    mx = np.zeros(n) if sensing else yx
+    my = np.zeros(n) if sensing else yy
+    tex = np.zeros(n) if sensing else ex
+    tey = np.zeros(n) if sensing else ey
+    teps = np.zeros(n) if sensing else eps
+    in_x = np.zeros(n) if acting else ux
+    in_y = np.zeros(n) if acting else uy
+    prev_x, prev_y, held_x, held_y = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
 
     for k in range(nk):
         rxk, ryk, snk, csk, tk = rx[k], ry[k], sn[k], cs[k], t[k]
@@ -104,16 +128,24 @@ def block(
                     gk[c, j] = gain_sched[k, c]
         measure(sx, cx, yx, n)
         measure(sy, cy, yy, n)
-        errors(rxk, ryk, snk, csk, yx, yy, ex, ey, eps, n)
+        if sensing:
+            sense(yx, noise[0, k], drive_x[4], mx, n)
+            sense(yy, noise[1, k], drive_y[4], my, n)
+        errors(rxk, ryk, snk, csk, mx, my, ex, ey, eps, n)
         compensator_update(ws, cp, csettings, eps, d, n, h)
-        pid_axis(gk, 0, ctrl_x, h, rxk, yx, snk, d, pst_x, ux, n)
-        pid_axis(gk, 3, ctrl_y, h, ryk, yy, -csk, d, pst_y, uy, n)
+        pid_axis(gk, 0, ctrl_x, h, rxk, mx, snk, d, pst_x, ux, n)
+        pid_axis(gk, 3, ctrl_y, h, ryk, my, -csk, d, pst_y, uy, n)
+        if acting:
+            actuate(ux, drive_x, prev_x, held_x, in_x, n)
+            actuate(uy, drive_y, prev_y, held_y, in_y, n)
+        if sensing:  # the reported errors are the tool's, from the true positions
+            errors(rxk, ryk, snk, csk, yx, yy, tex, tey, teps, n)
         if metrics:
-            metrics_step(ma, acc, k, nk, tk, tkm1, tw[k], yx, yy, eps, tx, ty, do_x, do_y, n)
+            metrics_step(ma, acc, k, nk, tk, tkm1, tw[k], yx, yy, teps, tx, ty, do_x, do_y, n)
         else:
-            record_series(out, i0, k, yx, yy, ex, ey, eps, ux, uy, d, n)
-        plant_update(ax, bx, sx, ux, tmp, n)
-        plant_update(ay, by, sy, uy, tmp, n)
+            record_series(out, i0, k, yx, yy, tex, tey, teps, ux, uy, d, n)
+        plant_update(ax, bx, sx, in_x, tmp, n)
+        plant_update(ay, by, sy, in_y, tmp, n)
 
     if metrics:
         metrics_finish(ma, acc, t, i0, n, raw)
@@ -122,12 +154,13 @@ def block(
 @njit(parallel=True, cache=True, fastmath=False, error_model="numpy")
 def kernel(
     bsize, ax, bx, cx, ay, by, cy, gains, ctrl, pc, csettings, h,
-    t, rx, ry, sn, cs, tw, gain_sched, mode, targets, out, raw,
+    t, rx, ry, sn, cs, tw, gain_sched, drive, noise, mode, targets, out, raw,
 ):  # fmt: skip
     """All candidates, in parallel blocks of ``bsize``; see :func:`block`."""
     nb = gains.shape[0]
     for blk in prange((nb + bsize - 1) // bsize):
         block(
             blk * bsize, min(nb, (blk + 1) * bsize), ax, bx, cx, ay, by, cy, gains, ctrl,
-            pc, csettings, h, t, rx, ry, sn, cs, tw, gain_sched, mode, targets, out, raw,
+            pc, csettings, h, t, rx, ry, sn, cs, tw, gain_sched, drive, noise, mode, targets,
+            out, raw,
         )  # fmt: skip

@@ -19,8 +19,17 @@ from numba import njit
 
 from ...contour import line_contour_error
 from ...controllers import pid_law
+from ...drive import applied, measured
 
-__all__ = ["errors", "measure", "pid_axis", "plant_update", "record_series"]
+__all__ = [
+    "actuate",
+    "errors",
+    "measure",
+    "pid_axis",
+    "plant_update",
+    "record_series",
+    "sense",
+]
 
 _inline = njit(cache=True, inline="always", fastmath=False, error_model="numpy")
 
@@ -38,6 +47,31 @@ def measure(s, c, y, n):
             for q in range(s.shape[0]):
                 acc += s[q, j] * c[q]
             y[j] = acc
+
+
+@_inline
+def sense(y, noise, resolution, m, n):
+    """Encoder: ``m[j] = measured(y[j] + noise)`` quantised to ``resolution`` (m)."""
+    for j in range(n):
+        m[j] = measured(y[j], noise, resolution)
+
+
+@_inline
+def actuate(u, drive, previous, held, plant_input, n):
+    """Drive output chain: DAC and slew limit on the commands ``u`` (overwritten with the
+    applied values, V), then the plant input over this sample: the same, or with a
+    one-sample delay the previous sample's (``held``). ``drive`` is
+    :meth:`dualaxis.drive.Drive.settings`."""
+    step, low, high, max_step, delay = drive[0], drive[1], drive[2], drive[3], drive[5]
+    for j in range(n):
+        a = applied(u[j], previous[j], step, low, high, max_step)
+        previous[j] = a
+        u[j] = a
+        if delay > 0.0:
+            plant_input[j] = held[j]
+            held[j] = a
+        else:
+            plant_input[j] = a
 
 
 @_inline
