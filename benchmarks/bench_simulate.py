@@ -140,11 +140,11 @@ FIRST_CALL = """
     import numpy as np
     from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator
-    from dualaxis.plants import PRESETS
+    from dualaxis.platforms import PRESETS
     from dualaxis.scenarios import StepScenario
     from dualaxis.system import DualAxisSystem
     t1 = time.perf_counter()
-    system = DualAxisSystem(*PRESETS["paper-xy"], compensator=NeuralCompensator())
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], compensator=NeuralCompensator())
     p = np.r_[78.96, 2522.4, 1.04, 50.79, 1622.5, 0.674, np.full(10, 0.1)]
     kernel.metrics_compiled(system, p, StepScenario(15.0, 0.01, 0.01))
     t2 = time.perf_counter()
@@ -158,7 +158,7 @@ MEMORY = """
     import numpy as np
     from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator
-    from dualaxis.plants import PRESETS
+    from dualaxis.platforms import PRESETS
     from dualaxis.scenarios import StepScenario
     from dualaxis.system import DualAxisSystem
 
@@ -166,7 +166,7 @@ MEMORY = """
         with open("/proc/self/status") as f:
             return next(int(line.split()[1]) for line in f if line.startswith(key))
 
-    system = DualAxisSystem(*PRESETS["paper-xy"], compensator=NeuralCompensator())
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], compensator=NeuralCompensator())
     rng = np.random.default_rng(0)
     gains = np.r_[78.96, 2522.4, 1.04, 50.79, 1622.5, 0.674] * rng.uniform(0.8, 1.2, ({b}, 6))
     p = np.hstack([gains, rng.normal(0, 0.5, ({b}, 10))])
@@ -194,13 +194,13 @@ def main() -> None:
 
     from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
-    from dualaxis.plants import PRESETS
+    from dualaxis.platforms import PRESETS
     from dualaxis.scenarios import StepScenario
     from dualaxis.simulation import simulate_reference as simulate
     from dualaxis.system import DualAxisSystem
 
     load0 = os.getloadavg()
-    system = DualAxisSystem(*PRESETS["paper-xy"], compensator=NeuralCompensator())
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], compensator=NeuralCompensator())
     params = population(system, B)
     scenario = StepScenario(ANGLE, AMPLITUDE, DURATION)
     ref = scenario.sample(system.sample_time)

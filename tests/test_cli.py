@@ -114,7 +114,7 @@ def _variant(tmp_path, old, new):
         ("sample_time = 1e-4", "sample_time = 0.0", "sample_time must be positive"),
         ('kind = "none"', 'kind = "magic"', "compensator.kind"),
         ("angle_deg = 15.0", "angel_deg = 15.0", "unknown key"),
-        ('platform = "paper-xy"', 'platform = "paper-xyz"', "not a preset"),
+        ('platform = "paper-xy-ideal"', 'platform = "paper-xyz"', "not a preset"),
         ("[controller.x]", "[controller.x]\nwat = 1", "controller.x.wat"),
         ("platform = ", "platform = [", "not valid TOML"),
     ],

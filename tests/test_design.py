@@ -15,7 +15,7 @@ from dualaxis.io.design import (
 )
 
 BASE = """
-platform = "paper-xy"
+platform = "paper-xy-ideal"
 sample_time = 1e-4
 [controller.x]
 kp = 2.221e-3
@@ -56,7 +56,7 @@ def test_issue_example_parses():
 @pytest.mark.parametrize(
     "old,new,msg",
     [
-        ('platform = "paper-xy"', 'platform = "paper-zz"', "not a preset"),
+        ('platform = "paper-xy-ideal"', 'platform = "paper-zz"', "not a preset"),
         ("kp = 2.221e-3", "kp = nan", r"controller\.x\.kp must be finite"),
         ("kp = 2.221e-3", 'kp = "big"', r"controller\.x\.kp must be a number"),
         ("kp = 2.221e-3", "kp = -1.0", r"controller\.x\.kp must be non-negative"),
@@ -70,7 +70,7 @@ def test_issue_example_parses():
         ("duration = 3.0", "duration = -3.0", r"scenario\.duration must be positive"),
         ("amplitude = 1.0", "amplitude = 0.0", "amplitude must be non-zero"),
         ("[compensator]", "colour = 'red'\n[compensator]", "unknown key"),
-        ('platform = "paper-xy"', "", "platform is missing"),
+        ('platform = "paper-xy-ideal"', "", "platform is missing"),
     ],
 )
 def test_bad_input_names_the_problem(old, new, msg):
@@ -81,7 +81,7 @@ def test_bad_input_names_the_problem(old, new, msg):
 
 def test_custom_plants_and_their_errors():
     custom = BASE.replace(
-        'platform = "paper-xy"',
+        'platform = "paper-xy-ideal"',
         "[platform.x]\nnum = [1.0]\nden = [1.0, 2.0, 0.0]\n[platform.y]\nnum = [3.0]\nden = [1.0, 1.0]\n",
     )
     # the [platform] tables must come before top-level keys in TOML: rebuild

@@ -20,10 +20,10 @@ import dualaxis as da
 from dualaxis.controllers import PIDStructure
 from dualaxis.drive import Drive
 from dualaxis.errors import DesignError
-from dualaxis.plants import PRESETS
+from dualaxis.platforms import PRESETS
 from dualaxis.simulation import simulate_compiled, simulate_reference
 
-PX, PY = PRESETS["paper-xy"]
+PX, PY = PRESETS["paper-xy-ideal"]
 GAINS = np.array([78.96, 25.2, 1.04, 50.79, 16.2, 0.674])  # a stable PID pair
 SIGNALS = ("x", "y", "e_x", "e_y", "contour_error", "u_x", "u_y", "d")
 

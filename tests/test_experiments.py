@@ -11,7 +11,7 @@ import pytest
 from dualaxis.errors import DesignError
 from dualaxis.experiments import VERDICTS, Settings, case1, case3, case4, paper, reproduce
 from dualaxis.experiments.common import Claim, Table, close_to
-from dualaxis.plants import PRESETS
+from dualaxis.platforms import PRESETS
 
 
 def test_table1_has_all_13_printed_rows():
@@ -66,7 +66,7 @@ def test_printed_15deg_row_against_python_control():
     s = Settings.quick(sample_time=1e-4)  # 10 kHz: the fast x1000 loop needs it for 3 %
     rows = case1.check_printed_table1(s, forms=("parallel",), angles=(15.0,))
     printed, scaled = rows
-    px, py = PRESETS["paper-xy"]
+    px, py = PRESETS["paper-xy-ideal"]
     g = np.array(paper.TABLE1[15.0])
     info_y, yf = _continuous_step(py, g[3:], "parallel", s.step_duration)
     assert printed["y"]["rise_time"] == pytest.approx(info_y["RiseTime"], rel=0.01)
@@ -126,7 +126,7 @@ def test_case4_only_ipd_meets_the_spec_as_python_control_says():
     s = Settings.tiny()
     rows = case4.check_forms(s)
     fine = [r for r in rows if r["sample_time"] == s.fine_sample_time]
-    pphi, _ = PRESETS["watch-polisher"]
+    pphi, _ = PRESETS["watch-polisher-ideal"]
     for form in ("parallel", "pi-d", "i-pd"):
         info, _ = _continuous_step(pphi, paper.CASE4_GAINS["phi"], form, 2.0)
         ours = next(r for r in fine if r["form"] == form and r["axis"] == "phi")

@@ -88,7 +88,7 @@ class SaturatedProportional(Compensator):
 
 # ----------------------------------------------------------------------- the tests
 DESIGN = """
-platform = "paper-xy"
+platform = "paper-xy-ideal"
 sample_time = 1e-3
 [controller.x]
 kp = 55.0

@@ -7,7 +7,7 @@ from dualaxis.compensators import NeuralCompensator
 from dualaxis.errors import DesignError
 from dualaxis.fitness import Fitness, Specification, evaluate_fitness, penalty
 from dualaxis.metrics import response_metrics as evaluate
-from dualaxis.plants import PRESETS
+from dualaxis.platforms import PRESETS
 from dualaxis.scenarios import StepScenario
 from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.system import DualAxisSystem
@@ -31,7 +31,7 @@ def test_penalty_by_hand():
 
 def test_objective_matches_a_hand_computation_from_reference_metrics():
     """Eq. 21 with our normalisation, recomputed here from the numpy reference simulation."""
-    system = DualAxisSystem(*PRESETS["paper-xy"], sample_time=1e-3)
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], sample_time=1e-3)
     pop = np.vstack([GOOD, CASE4, GOOD * [1, 1, 0.3, 1, 1, 0.3]])
     sc = StepScenario(15.0, 1.0, 3.0)
     fit = Fitness()
@@ -55,7 +55,7 @@ def test_objective_matches_a_hand_computation_from_reference_metrics():
 
 
 def test_specification_verdicts():
-    system = DualAxisSystem(*PRESETS["paper-xy"], sample_time=1e-3)
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], sample_time=1e-3)
     sc = StepScenario(15.0, 1.0, 3.0)
     res = evaluate_fitness(system, np.vstack([GOOD, CASE4]), sc)
     assert res.verdicts["x"]["met"][0] and res.verdicts["y"]["met"][0]
@@ -68,7 +68,7 @@ def test_specification_verdicts():
 
 
 def test_unstable_candidates_score_zero():
-    system = DualAxisSystem(*PRESETS["paper-xy"], sample_time=1e-3)
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], sample_time=1e-3)
     bad = GOOD.copy()
     bad[1] = 1e4  # integral gain far beyond what kp, kd hold
     res = evaluate_fitness(system, np.vstack([GOOD, bad]), StepScenario(15.0))
@@ -77,7 +77,7 @@ def test_unstable_candidates_score_zero():
 
 def test_uncommanded_axis_is_scored_on_its_own_step_or_held():
     """At 90 deg X is not commanded: with 'step' its gains matter, with 'hold' they don't."""
-    system = DualAxisSystem(*PRESETS["paper-xy"], sample_time=1e-3)
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], sample_time=1e-3)
     slow_x = GOOD * [0.01, 1, 0.01, 1, 1, 1]
     pop = np.vstack([GOOD, slow_x])
     sc = StepScenario(90.0, 1.0, 3.0)
@@ -89,7 +89,7 @@ def test_uncommanded_axis_is_scored_on_its_own_step_or_held():
 
 def test_penalty_mode_uses_the_certificate():
     comp = NeuralCompensator()
-    system = DualAxisSystem(*PRESETS["paper-xy"], sample_time=1e-3, compensator=comp)
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], sample_time=1e-3, compensator=comp)
     net_small = np.r_[np.full(6, 0.1), np.full(3, 0.01), 0.0]
     net_big = np.r_[np.full(6, 100.0), np.full(3, 1.0), 0.0]
     pop = np.vstack([np.r_[GOOD, net_small], np.r_[GOOD, net_big]])

@@ -24,7 +24,8 @@ from dualaxis.compensators.fast_tanh import fast_tanh
 from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
 from dualaxis.metrics import response_metrics as evaluate
-from dualaxis.plants import PRESETS, Plant
+from dualaxis.plants import Plant
+from dualaxis.platforms import PRESETS
 from dualaxis.scenarios import StepScenario, TrajectoryScenario
 from dualaxis.simulation import (
     kernel_supports,
@@ -39,7 +40,7 @@ from dualaxis.system import DualAxisSystem
 SIGNALS = ("x", "y", "e_x", "e_y", "contour_error", "u_x", "u_y", "d")
 RTOL = 1e-9
 
-PAPER_X, PAPER_Y = PRESETS["paper-xy"]
+PAPER_X, PAPER_Y = PRESETS["paper-xy-ideal"]
 FIRST = Plant((2.0,), (1.0, 1.0), name="first")  # 2 / (s + 1)
 THIRD = Plant((60.0,), tuple(np.poly([-2.0, -5.0, -10.0])), name="third")
 # Nominal (kp, ki, kd) per plant; candidates are drawn around these.

@@ -19,7 +19,7 @@ from dualaxis.metrics import (
     response_metrics,
     step_info,
 )
-from dualaxis.plants import PRESETS
+from dualaxis.platforms import PRESETS
 from dualaxis.scenarios import StepScenario
 from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.system import DualAxisSystem
@@ -288,7 +288,7 @@ def test_contour_stats_on_hand_made_signals():
 
 
 def test_evaluate_and_to_dict_on_a_simulated_step():
-    px, py = PRESETS["paper-xy"]
+    px, py = PRESETS["paper-xy-ideal"]
     system = DualAxisSystem(px, py, sample_time=1e-3)
     gains = np.array([[78.9624, 2522.41, 1.0407, 50.7922, 1622.53, 0.6741]] * 2)
     gains[1, 0] *= 0.5

@@ -3,14 +3,15 @@ import numpy as np
 import pytest
 
 from dualaxis.errors import DesignError
-from dualaxis.plants import PRESETS, Plant, discretize, platform_preset
+from dualaxis.plants import Plant, discretize
+from dualaxis.platforms import PRESETS, platform_preset
 
 
 def test_presets_are_the_papers_plants():
-    x, y = PRESETS["paper-xy"]
+    x, y = PRESETS["paper-xy-ideal"]
     assert x.num == (171.2,) and x.den == (1.0, 13.82, 0.0)
     assert y.num == (266.15,) and y.den == (1.0, 12.571, 0.0)
-    phi, xx = PRESETS["watch-polisher"]
+    phi, xx = PRESETS["watch-polisher-ideal"]
     assert phi.name == "phi" and phi.num == (266.15,) and phi.den == (1.0, 12.571, 0.0)
     assert xx.name == "X" and xx.num == (171.2,)
 
@@ -66,7 +67,7 @@ def test_leading_zeros_and_normalisation():
 @pytest.mark.parametrize("h", [0.0, -1e-3, float("nan"), float("inf")])
 def test_bad_sample_time(h):
     with pytest.raises(DesignError, match="sample_time"):
-        discretize(PRESETS["paper-xy"][0], h)
+        discretize(PRESETS["paper-xy-ideal"][0], h)
 
 
 def test_unknown_preset():

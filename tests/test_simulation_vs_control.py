@@ -31,7 +31,8 @@ import pytest
 from dualaxis.compensators import NeuralCompensator, PIDCompensator
 from dualaxis.controllers import FORMS, PIDStructure
 from dualaxis.metrics import axis_step_metrics
-from dualaxis.plants import PRESETS, Plant
+from dualaxis.plants import Plant
+from dualaxis.platforms import PRESETS
 from dualaxis.scenarios import Reference, StepScenario, time_grid
 from dualaxis.simulation import simulate_reference as simulate
 from dualaxis.system import DualAxisSystem
@@ -95,11 +96,11 @@ def system_for(preset: str, form: str, h: float, compensator=None) -> DualAxisSy
 @pytest.mark.parametrize("form", sorted(FORMS))
 def test_table1_gains_x_axis(form):
     h, duration = TABLE1_X_RUNS[form]
-    px, _ = PRESETS["paper-xy"]
+    px, _ = PRESETS["paper-xy-ideal"]
     ref = reference_info(continuous_loop(px, TABLE1_X, form), duration)
     # A unit step at 0 deg commands the x slot only.
     scenario = StepScenario(angle_deg=0.0, amplitude=1.0, duration=duration)
-    result = simulate(system_for("paper-xy", form, h), np.r_[TABLE1_X, TABLE1_Y], scenario)
+    result = simulate(system_for("paper-xy-ideal", form, h), np.r_[TABLE1_X, TABLE1_Y], scenario)
     assert np.all(result.y == 0.0)  # no compensator: the other axis never moves
     assert_agrees(axis_step_metrics(result.t, result.x, 1.0), ref, f"Table 1 X {form}")
 
@@ -107,11 +108,11 @@ def test_table1_gains_x_axis(form):
 @pytest.mark.parametrize("form", sorted(FORMS))
 def test_table1_gains_y_axis(form):
     h, duration = TABLE1_Y_RUNS[form]
-    _, py = PRESETS["paper-xy"]
+    _, py = PRESETS["paper-xy-ideal"]
     ref = reference_info(continuous_loop(py, TABLE1_Y, form), duration)
     scenario = StepScenario(angle_deg=90.0, amplitude=1.0, duration=duration)
     assert scenario.targets == (0.0, 1.0)
-    result = simulate(system_for("paper-xy", form, h), np.r_[TABLE1_X, TABLE1_Y], scenario)
+    result = simulate(system_for("paper-xy-ideal", form, h), np.r_[TABLE1_X, TABLE1_Y], scenario)
     assert np.all(result.x == 0.0)
     assert_agrees(axis_step_metrics(result.t, result.y, 1.0), ref, f"Table 1 Y {form}")
 
@@ -119,7 +120,7 @@ def test_table1_gains_y_axis(form):
 @pytest.mark.parametrize("form", sorted(FORMS))
 def test_case4_gains_both_axes(form):
     h, duration = CASE4_RUN
-    pphi, px = PRESETS["watch-polisher"]  # phi fills the x slot, X the y slot
+    pphi, px = PRESETS["watch-polisher-ideal"]  # phi fills the x slot, X the y slot
     refs = (
         reference_info(continuous_loop(pphi, CASE4_PHI, form), duration),
         reference_info(continuous_loop(px, CASE4_X, form), duration),
@@ -136,7 +137,7 @@ def test_case4_gains_both_axes(form):
 def test_case4_at_the_default_sample_time_is_not_within_one_percent():
     # Documents why the Case 4 checks run at 100 kHz: at 1 kHz the sampled loop's
     # overshoot (I-PD) is several percent off the continuous one.
-    pphi, _ = PRESETS["watch-polisher"]
+    pphi, _ = PRESETS["watch-polisher-ideal"]
     ref = reference_info(continuous_loop(pphi, CASE4_PHI, "i-pd"), 0.25)
     scenario = StepScenario(angle_deg=0.0, amplitude=1.0, duration=0.25)
     result = simulate(
@@ -161,7 +162,7 @@ def test_case4_at_the_default_sample_time_is_not_within_one_percent():
     ],
 )
 def test_batch_of_one_equals_the_same_candidate_in_a_batch(compensator, comp_params):
-    system = system_for("paper-xy", "parallel", 1e-3, compensator)
+    system = system_for("paper-xy-ideal", "parallel", 1e-3, compensator)
     pid = np.array(
         [[*CASE4_X, *CASE4_PHI], [*CASE4_X, *CASE4_PHI], [5.0, 50.0, 0.2, 8.0, 60.0, 0.3]]
     )

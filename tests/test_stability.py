@@ -26,7 +26,8 @@ from scipy.optimize import minimize_scalar
 from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
 from dualaxis.controllers import PIDStructure, pid_polynomials
 from dualaxis.errors import DesignError
-from dualaxis.plants import PRESETS, Plant, discretize
+from dualaxis.plants import Plant, discretize
+from dualaxis.platforms import PRESETS
 from dualaxis.scenarios import StepScenario
 from dualaxis.simulation import simulate as run_kernel
 from dualaxis.simulation import simulate_reference as simulate
@@ -45,8 +46,8 @@ TABLE1_Y = (9.025e-2, 1.687e-5, 1.637e-3)
 CASE4_1 = (50.7922, 1622.53, 0.6741)  # watch polisher, phi axis
 CASE4_2 = (78.9624, 2522.41, 1.0407)  # watch polisher, X axis
 CASE4_CC = (0.06293, 0.0001, 0.00214)  # Koren cross-coupling PID of Case 4
-XY = PRESETS["paper-xy"]
-WP = PRESETS["watch-polisher"]
+XY = PRESETS["paper-xy-ideal"]
+WP = PRESETS["watch-polisher-ideal"]
 # K/(s(s+a)) with a = 0.05 under (kp, ki, kd) = (100, 1, 0.03): a complex pair near 10 rad/s
 # with damping ~0.0035 (continuous) and ~0.001 (sampled at 1 kHz): a sharp resonance.
 LIGHT = Plant((1.0,), (1.0, 0.05, 0.0), name="light")

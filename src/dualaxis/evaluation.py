@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import DesignError
 from .io.design import Design
-from .metrics import Metrics, contour_stats, response_metrics
+from .metrics import Metrics, contour_stats, drive_effort, response_metrics
 from .scenarios import StepScenario
 from .simulation import SimulationResult, simulate_reference
 from .stability import Certificate, certify
@@ -58,6 +58,12 @@ class Evaluation:
     certificate: Certificate
     true_contour_error: dict[str, float] | None = None
 
+    def effort(self) -> dict:
+        """Peak and RMS command (V), time saturated (s), peak velocity (m/s) and
+        acceleration (m/s^2) per axis (:func:`~dualaxis.metrics.drive_effort`)."""
+        limits = self.design.system.command_limits()
+        return _effort_dict(drive_effort(self.simulation, limits))
+
     def to_dict(self) -> dict:
         """JSON-ready: platform, sample time, scenario, metrics, stability (and the true
         contour error where there is a path)."""
@@ -71,11 +77,51 @@ class Evaluation:
             "sample_time": system.sample_time,
             "scenario": self.design.scenario.as_dict(),
             **self.metrics.to_dict(0),
-            "stability": self.certificate.to_dict(0),
+            "stability": {**self.certificate.to_dict(0), "scope": certificate_scope(self)},
+            "effort": self.effort(),
+            "conditions": system.conditions(),
         }
         if self.true_contour_error is not None:
             out["true_contour_error"] = dict(self.true_contour_error)
         return out
+
+
+def _effort_dict(effort: dict) -> dict:
+    return {axis: {k: float(v[0]) for k, v in vals.items()} for axis, vals in effort.items()}
+
+
+def certificate_scope(ev: Evaluation) -> str:
+    """What the small-gain certificate covers for this run, in one sentence.
+
+    The certificate is about the *linear* loop (plants, PIDs, the compensator's gain
+    bound); a saturated command, DAC and encoder quantisation, a computation delay and
+    noise are outside it. The sentence says which of those acted in this run and for how
+    long the command was saturated."""
+    system = ev.design.system
+    eff = ev.effort()
+    outside = []
+    sat = {a: eff[a]["saturated_time"] for a in ("x", "y") if eff[a]["saturated_time"] > 0}
+    if sat:
+        outside.append(
+            "command saturated " + ", ".join(f"{a.upper()} {t:.4g} s" for a, t in sat.items())
+        )
+    for axis, drive in (("X", system.drive_x), ("Y", system.drive_y)):
+        parts = [
+            name
+            for name, on in (
+                ("DAC quantisation", drive.dac_bits is not None),
+                ("slew limit", drive.slew_rate is not None),
+                ("one-sample delay", drive.delay > 0),
+                ("encoder quantisation", drive.encoder_resolution is not None),
+                ("measurement noise", drive.noise_std > 0),
+            )
+            if on
+        ]
+        if parts:
+            outside.append(f"{axis}: {', '.join(parts)}")
+    if not outside:
+        return "covers this run: the loop stayed linear (no saturation, ideal drives)"
+    return "linear loop only; outside it in this run: " + "; ".join(outside)
 
 
 def _require_nominal(design: Design, certificate: Certificate) -> None:

@@ -45,6 +45,8 @@ Contour and coupling metrics
 
 from __future__ import annotations
 
+from typing import Any
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +56,7 @@ from .errors import DesignError
 from .io.jsonio import finite_or_none
 
 __all__ = [
+    "drive_effort",
     "STEP_INFO_KEYS",
     "AxisMetrics",
     "Metrics",
@@ -387,3 +390,46 @@ def response_metrics(result, targets: tuple[float, float]) -> Metrics:
             k: np.atleast_1d(v) for k, v in contour_stats(result.t, result.contour_error).items()
         },
     )
+
+
+def drive_effort(result: Any, limits: tuple[float, float]) -> dict[str, dict[str, np.ndarray]]:
+    """What a run asks of each drive, per axis (arrays of ``(B,)``).
+
+    Parameters
+    ----------
+    result
+        A :class:`~dualaxis.simulation.SimulationResult` (its ``u_x``/``u_y`` are the
+        applied commands, its ``x``/``y`` the true positions).
+    limits
+        Largest command each drive can give, V (``inf``: unlimited); a sample whose
+        command reaches it (to 1e-9 relative) counts as saturated.
+
+    Returns
+    -------
+    dict
+        ``{"x": {...}, "y": {...}}`` with ``u_peak`` (V), ``u_rms`` (V, trapezoid rule),
+        ``saturated_time`` (s: samples at the limit times the sample time),
+        ``v_peak`` (m/s) and ``a_peak`` (m/s^2) of the true position by first and second
+        differences.
+    """
+    t = np.asarray(result.t, dtype=float)
+    h = float(t[1] - t[0])
+    tf = t[-1] - t[0]
+    out = {}
+    for axis, u, pos, lim in (
+        ("x", result.u_x, result.x, limits[0]),
+        ("y", result.u_y, result.y, limits[1]),
+    ):
+        u = np.atleast_2d(u)
+        pos = np.atleast_2d(pos)
+        v = np.diff(pos, axis=1) / h
+        a = np.diff(v, axis=1) / h
+        at_limit = np.abs(u) >= lim * (1.0 - 1e-9) if np.isfinite(lim) else np.zeros(u.shape, bool)
+        out[axis] = {
+            "u_peak": np.abs(u).max(axis=1),
+            "u_rms": np.sqrt(trapezoid(u**2, t, axis=1) / tf),
+            "saturated_time": at_limit.sum(axis=1) * h,
+            "v_peak": np.abs(v).max(axis=1) if v.shape[1] else np.zeros(u.shape[0]),
+            "a_peak": np.abs(a).max(axis=1) if a.shape[1] else np.zeros(u.shape[0]),
+        }
+    return out

@@ -136,7 +136,7 @@ def tune_with_baseline(
     n_parents: int | None = None,
     n_offspring: int | None = None,
     popsize: int | None = None,
-    platform: str | None = "paper-xy",
+    platform: str | None = "paper-xy-ideal",
     callbacks: CallbackFactory | None = None,
 ) -> BaselineComparison:
     """Tune ``problem``; with ``baseline``, first tune it without compensator

@@ -1,6 +1,7 @@
 """Per-axis plant models: SISO LTI transfer functions and their exact ZOH discretisation.
 
-Units are SI throughout: an axis maps a drive voltage (V) to a position (m or rad).
+Units are SI throughout: an axis maps a drive voltage (V) to a position (m or rad). Named
+platforms (plants with their drives) are in :mod:`dualaxis.platforms`.
 """
 
 from __future__ import annotations
@@ -15,11 +16,9 @@ from scipy import signal
 from .errors import DesignError
 
 __all__ = [
-    "PRESETS",
     "DiscretePlant",
     "Plant",
     "discretize",
-    "platform_preset",
 ]
 
 
@@ -135,27 +134,3 @@ def discretize(plant: Plant, sample_time: float) -> DiscretePlant:
         den_z=np.asarray(denz, dtype=float),
         sample_time=float(sample_time),
     )
-
-
-#: Built-in platforms: two axes each, in the order (first, second) = (x slot, y slot).
-#: For the watch polisher the paper maps phi <-> X and X <-> Y, so phi fills the x slot.
-PRESETS: dict[str, tuple[Plant, Plant]] = {
-    "paper-xy": (
-        Plant((171.2,), (1.0, 13.82, 0.0), name="X", unit="m"),
-        Plant((266.15,), (1.0, 12.571, 0.0), name="Y", unit="m"),
-    ),
-    "watch-polisher": (
-        Plant((266.15,), (1.0, 12.571, 0.0), name="phi", unit="rad"),
-        Plant((171.2,), (1.0, 13.82, 0.0), name="X", unit="m"),
-    ),
-}
-
-
-def platform_preset(name: str) -> tuple[Plant, Plant]:
-    """The two axis plants of a named preset (``paper-xy`` or ``watch-polisher``)."""
-    try:
-        return PRESETS[name]
-    except KeyError:
-        raise DesignError(
-            f"unknown platform preset {name!r}; choose one of {', '.join(sorted(PRESETS))}"
-        ) from None

@@ -101,6 +101,33 @@ class DualAxisSystem:
         """The same loop with another compensator structure."""
         return replace(self, compensator=compensator)
 
+    def command_limits(self) -> tuple[float, float]:
+        """The largest command each drive can apply, V: the PID output limit, or the DAC's
+        top code if lower (``inf``: unlimited)."""
+        out = []
+        for ctrl, drive in ((self.controller_x, self.drive_x), (self.controller_y, self.drive_y)):
+            lim = math.inf if ctrl.output_limit is None else float(ctrl.output_limit)
+            out.append(min(lim, drive.dac_limits()[1]))
+        return out[0], out[1]
+
+    def conditions(self) -> dict:
+        """What a reported number of this loop is conditioned on (JSON-ready)."""
+        lx, ly = self.command_limits()
+        return {
+            "sample_time_s": self.sample_time,
+            "units": {"x": self.plant_x.unit, "y": self.plant_y.unit, "command": "V"},
+            "command_limit_V": {
+                "x": lx if math.isfinite(lx) else None,
+                "y": ly if math.isfinite(ly) else None,
+            },
+            "derivative_filter_rad_s": {
+                "x": self.controller_x.derivative_filter,
+                "y": self.controller_y.derivative_filter,
+            },
+            "drive": {"x": self.drive_x.as_dict(), "y": self.drive_y.as_dict()},
+            "friction": None,
+        }
+
     @property
     def ideal_drives(self) -> bool:
         """Whether both drives are ideal (no DAC, slew limit, delay, encoder or noise)."""

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..compensators import Compensator, NoCompensator
 from ..controllers import PIDStructure
-from ..plants import platform_preset
+from ..platforms import platform_preset
 from ..system import DualAxisSystem
 
 __all__ = ["characteristic_polynomials", "xy_system"]
@@ -21,7 +21,7 @@ def xy_system(
     form: str = "parallel",
     sample_time: float = 1e-3,
     compensator: Compensator | None = None,
-    platform: str = "paper-xy",
+    platform: str = "paper-xy-ideal",
 ) -> DualAxisSystem:
     """The paper's X-Y platform (or another preset) with both axes in one PID form.
 
@@ -34,7 +34,7 @@ def xy_system(
     compensator
         Cross-coupling compensator; ``None`` for none.
     platform
-        Name of a :func:`dualaxis.plants.platform_preset`.
+        Name of a :func:`dualaxis.platforms.platform_preset`.
 
     Returns
     -------
@@ -46,7 +46,7 @@ def xy_system(
     return DualAxisSystem(px, py, sample_time, s, s, compensator or NoCompensator())
 
 
-def characteristic_polynomials(gains: np.ndarray, platform: str = "paper-xy") -> list[dict]:
+def characteristic_polynomials(gains: np.ndarray, platform: str = "paper-xy-ideal") -> list[dict]:
     """Continuous closed-loop polynomials ``s^3 + (a + K kd) s^2 + K kp s + K ki`` of each
     axis for each row of ``gains``.
 
@@ -56,7 +56,7 @@ def characteristic_polynomials(gains: np.ndarray, platform: str = "paper-xy") ->
         PID gains ``(n, 6)`` (or one row of six): ``kp, ki, kd`` of the first axis, then of
         the second.
     platform
-        Name of a :func:`dualaxis.plants.platform_preset` whose plants are ``K / (s (s + a))``.
+        Name of a :func:`dualaxis.platforms.platform_preset` whose plants are ``K / (s (s + a))``.
 
     Returns
     -------

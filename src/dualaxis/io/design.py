@@ -42,7 +42,8 @@ from ..contour import Path
 from ..controllers import FORMS, PIDStructure
 from ..drive import Drive
 from ..errors import DesignError
-from ..plants import PRESETS, Plant
+from ..plants import Plant
+from ..platforms import PLATFORMS, Platform
 from ..scenarios import StepScenario, TrajectoryScenario, tangent_angle
 from ..system import DualAxisSystem
 from .atomic import atomic_write_text
@@ -176,31 +177,36 @@ def _parse_plant(t: Table, default_name: str) -> Plant:
     return Plant(tuple(num), tuple(den), name=name, unit=unit)
 
 
-def _parse_controller(t: Table) -> tuple[PIDStructure, list[float]]:
+def _parse_controller(t: Table, platform: Platform) -> tuple[PIDStructure, list[float]]:
+    """``[controller.x]``: gains and structure; ``N`` and ``u_max`` default to the
+    platform's derivative filter and command limit."""
     gains = [t.number(k, nonneg=True) for k in ("kp", "ki", "kd")]
     form = t.string("form", "parallel", choices=tuple(FORMS))
-    n = t.number("N", math.inf, positive=True, allow_inf=True)
-    u_max = t.number("u_max", None, positive=True)
+    n = t.number("N", platform.derivative_filter, positive=True, allow_inf=True)
+    u_max = t.number("u_max", platform.command_limit, positive=True)
     b = t.number("b", None)
     c = t.number("c", None)
     t.finish()
     return PIDStructure(form=form, derivative_filter=n, output_limit=u_max, b=b, c=c), gains
 
 
-def _parse_drive(t: Table) -> Drive:
-    """``[drive.x]`` / ``[drive.y]``: DAC, slew limit, delay, encoder, noise (all optional)."""
-    bits = t.number("dac_bits", None, positive=True)
+def _parse_drive(t: Table, default: Drive) -> Drive:
+    """``[drive.x]`` / ``[drive.y]``: DAC, slew limit, delay, encoder, noise; a missing key
+    keeps the platform's value (``default``)."""
+    bits = t.number("dac_bits", default.dac_bits, positive=True)
     if bits is not None and bits != int(bits):
         raise DesignError(f"{t.name}.dac_bits must be a whole number of bits, got {bits!r}")
-    delay = t.number("delay", 0.0, nonneg=True)
-    seed = t.number("noise_seed", 0.0, nonneg=True)
+    delay = t.number("delay", float(default.delay), nonneg=True)
+    seed = t.number("noise_seed", float(default.noise_seed), nonneg=True)
     drive = Drive(
         dac_bits=None if bits is None else int(bits),
-        dac_range=t.number("dac_range", 10.0, positive=True),
-        slew_rate=t.number("slew_rate", None, positive=True),
+        dac_range=t.number("dac_range", default.dac_range, positive=True),
+        slew_rate=t.number("slew_rate", default.slew_rate, positive=True),
         delay=int(delay) if delay == int(delay) else -1,
-        encoder_resolution=t.number("encoder_resolution", None, positive=True),
-        noise_std=t.number("noise_std", 0.0, nonneg=True),
+        encoder_resolution=t.number(
+            "encoder_resolution", default.encoder_resolution, positive=True
+        ),
+        noise_std=t.number("noise_std", default.noise_std, nonneg=True),
         noise_seed=int(seed) if seed == int(seed) else -1,
     )
     t.finish()
@@ -339,27 +345,29 @@ def parse_design(data: dict, *, base_dir: FilePath | None = None) -> Design:
         raise DesignError("platform is missing: a preset name or [platform.x] and [platform.y]")
     preset = None
     if isinstance(platform, str):
-        if platform not in PRESETS:
+        if platform not in PLATFORMS:
             raise DesignError(
-                f"platform = {platform!r} is not a preset; choose {', '.join(PRESETS)} "
+                f"platform = {platform!r} is not a preset; choose {', '.join(PLATFORMS)} "
                 "or give [platform.x] and [platform.y] with num and den"
             )
         preset = platform
-        plant_x, plant_y = PRESETS[platform]
+        plat = PLATFORMS[platform]
+        plant_x, plant_y = plat.plant_x, plat.plant_y
     else:
         pt = Table(platform, "platform")
         plant_x = _parse_plant(pt.table("x"), "X")
         plant_y = _parse_plant(pt.table("y"), "Y")
         pt.finish()
+        plat = Platform("custom", plant_x, plant_y)  # ideal drive and controller defaults
     h = top.number("sample_time", 1e-3, positive=True)
     ct = top.table("controller")
-    cx, gx = _parse_controller(ct.table("x"))
-    cy, gy = _parse_controller(ct.table("y"))
+    cx, gx = _parse_controller(ct.table("x"), plat)
+    cy, gy = _parse_controller(ct.table("y"), plat)
     ct.finish()
     comp, pc = _parse_compensator(top.table("compensator", {"kind": "none"}))
     dt = top.table("drive", {})
-    drive_x = _parse_drive(dt.table("x", {}))
-    drive_y = _parse_drive(dt.table("y", {}))
+    drive_x = _parse_drive(dt.table("x", {}), plat.drive_x)
+    drive_y = _parse_drive(dt.table("y", {}), plat.drive_y)
     dt.finish()
     scenario = _parse_scenario(top.table("scenario", {"kind": "step"}), base_dir)
     top.finish()
@@ -385,11 +393,13 @@ def load_design(path: str | FilePath) -> Design:
 
 
 def _controller_dict(structure: PIDStructure, gains: np.ndarray) -> dict:
+    # N always written: a platform's default filter must not replace an explicit inf.
     return {
         "kp": float(gains[0]),
         "ki": float(gains[1]),
         "kd": float(gains[2]),
         **structure.as_dict(),
+        "N": structure.derivative_filter,
     }
 
 

@@ -8,12 +8,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..compensators import Compensator, make_compensator
-from ..controllers import PIDStructure
 from ..errors import DesignError
 from ..fitness import Fitness, FitnessResult, evaluate_fitness
 from ..io.design import Design
 from ..optim import Bounds, reflect_unit
-from ..plants import platform_preset
+from ..platforms import get_platform
 from ..scenarios import StepScenario
 from ..stability import certify, nominal_stable
 from ..system import DualAxisSystem
@@ -67,20 +66,27 @@ class TuningProblem:
         angle_deg: float = 15.0,
         compensator: str | Compensator = "neural",
         *,
-        platform: str = "paper-xy",
-        sample_time: float = 1e-3,
-        amplitude: float = 1.0,
+        platform: str = "paper-xy-ideal",
+        sample_time: float | None = None,
+        amplitude: float | None = None,
         duration: float = 3.0,
         form: str = "parallel",
         fitness: Fitness | None = None,
         bounds: Bounds | None = None,
     ) -> TuningProblem:
-        """The paper's problem: ``platform`` at 1 kHz, a ``duration`` s step of
-        ``amplitude`` m along ``angle_deg``, default fitness and search box."""
+        """The paper's problem on a named platform (:mod:`dualaxis.platforms`; default the
+        paper's idealisation): a ``duration`` s step of ``amplitude`` m along
+        ``angle_deg``, default fitness and search box. ``sample_time`` and ``amplitude``
+        default to the platform's (1 ms; 1 m ideal, 1 mm realistic); the PID structure
+        takes the platform's command limit and derivative filter, the drives its drives."""
         comp = make_compensator(compensator) if isinstance(compensator, str) else compensator
-        px, py = platform_preset(platform)
-        s = PIDStructure(form=form)
-        system = DualAxisSystem(px, py, sample_time, s, s, comp)
+        plat = get_platform(platform)
+        s = plat.controller(form)
+        h = plat.sample_time if sample_time is None else sample_time
+        system = DualAxisSystem(
+            plat.plant_x, plat.plant_y, h, s, s, comp, plat.drive_x, plat.drive_y
+        )
+        amplitude = plat.step if amplitude is None else amplitude
         return cls(
             system=system,
             scenario=StepScenario(angle_deg, amplitude, duration),

@@ -240,7 +240,7 @@ def tune_schedule(
     n_parents: int | None = None,
     n_offspring: int | None = None,
     popsize: int | None = None,
-    platform: str = "paper-xy",
+    platform: str = "paper-xy-ideal",
     sample_time: float = 1e-3,
     duration: float = 3.0,
     form: str = "parallel",

@@ -117,7 +117,7 @@ def tune(
     popsize: int | None = None,
     settings: dict | None = None,
     callback: Callable[[GenerationRecord], bool | None] | None = None,
-    platform: str | None = "paper-xy",
+    platform: str | None = "paper-xy-ideal",
     warm_start: np.ndarray | None = None,
 ) -> TuneResult:
     """Tune ``problem`` with the chosen optimiser; the same seed repeats the run exactly.

@@ -243,7 +243,7 @@ def tune_table1(
         generations=settings.case1_generations,
         n_parents=settings.case1_parents if settings.optimizer == "ep" else None,
         n_offspring=settings.case1_offspring if settings.optimizer == "ep" else None,
-        platform="paper-xy",
+        platform="paper-xy-ideal",
         sample_time=settings.sample_time,
         duration=settings.step_duration,
         form=settings.form,
