@@ -45,9 +45,8 @@ Contour and coupling metrics
 
 from __future__ import annotations
 
-from typing import Any
-
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.integrate import trapezoid
@@ -56,13 +55,13 @@ from .errors import DesignError
 from .io.jsonio import finite_or_none
 
 __all__ = [
-    "drive_effort",
     "STEP_INFO_KEYS",
     "AxisMetrics",
     "Metrics",
     "axis_step_metrics",
     "contour_stats",
     "cross_covariance",
+    "drive_effort",
     "response_metrics",
     "step_info",
 ]

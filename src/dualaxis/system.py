@@ -120,9 +120,13 @@ class DualAxisSystem:
                 "x": lx if math.isfinite(lx) else None,
                 "y": ly if math.isfinite(ly) else None,
             },
+            # None: an ideal (unfiltered) derivative.
             "derivative_filter_rad_s": {
-                "x": self.controller_x.derivative_filter,
-                "y": self.controller_y.derivative_filter,
+                a: n if math.isfinite(n) else None
+                for a, n in (
+                    ("x", self.controller_x.derivative_filter),
+                    ("y", self.controller_y.derivative_filter),
+                )
             },
             "drive": {"x": self.drive_x.as_dict(), "y": self.drive_y.as_dict()},
             "friction": None,

@@ -37,9 +37,10 @@ def _tuning_problem(design: Path | None, angle, compensator, form, fitness, samp
             TuningProblem.paper(
                 angle,
                 compensator,
+                platform="paper-xy",  # the realistic table (dualaxis.platforms)
                 form=form or "parallel",
                 fitness=fitness,
-                sample_time=1e-3 if sample_time is None else sample_time,
+                sample_time=sample_time,
             ),
             "paper-xy",
         )

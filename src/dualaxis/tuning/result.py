@@ -87,6 +87,19 @@ class TuneResult:
         """Whether the certificate the fitness uses passes (g1-g3 < 1, or the loop gain)."""
         return bool(self.problem.fitness.certified(self.evaluation.certificate)[0])
 
+    def effort(self) -> dict:
+        """What the tuned design asks of the drives on the tuning step, from a
+        re-simulation with every stage of the model it was tuned on: peak and RMS command
+        (V), time saturated (s), peak velocity (m/s) and acceleration (m/s^2) per axis."""
+        from ..metrics import drive_effort
+        from ..simulation import simulate
+
+        system = self.problem.system
+        with np.errstate(all="ignore"):
+            sim = simulate(system, self.params[None, :], self.problem.scenario)
+        eff = drive_effort(sim, system.command_limits())
+        return {a: {k: float(v[0]) for k, v in vals.items()} for a, vals in eff.items()}
+
     def to_dict(self) -> dict:
         """The result as strict-JSON-ready data (``results.json``)."""
         ev = self.evaluation
@@ -121,6 +134,8 @@ class TuneResult:
             # FitnessResult types its certificate loosely; tune() always computes one.
             "stability": cast("Certificate", ev.certificate).to_dict(0),
             "certified": self.certified(),
+            "effort": self.effort(),
+            "conditions": {"platform": self.platform, **self.problem.system.conditions()},
             "history": {
                 k: [finite_or_none(v) for v in getattr(hist, k)]
                 for k in ("generation", "evaluations", "best", "mean", "median", "worst", "sigma")
