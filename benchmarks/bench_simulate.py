@@ -267,6 +267,31 @@ def main() -> None:
             f"  {name:12s} {ns1:6.1f} ns ({r1:6.1f} M/s)   {nsn / threads:6.1f} ns ({rn:6.1f} M/s)"
         )
     print(f"  thread scaling (neural): {rows[2][4] / rows[2][2]:.2f} x on {threads} threads")
+
+    # Every drive stage on (the realistic paper-xy's, plus slew limit and noise), beside
+    # the ideal loop in the same run.
+    import dataclasses
+
+    from dualaxis.drive import Drive
+
+    dr = Drive(dac_bits=16, delay=1, encoder_resolution=1e-6, slew_rate=1e5, noise_std=1e-7)
+    limited = dataclasses.replace(system.controller_x, output_limit=10.0, derivative_filter=628.0)
+    real = dataclasses.replace(
+        system.with_compensator(NeuralCompensator()),
+        controller_x=limited,
+        controller_y=limited,
+        drive_x=dr,
+        drive_y=dataclasses.replace(dr, noise_seed=1),
+    )
+    ideal = system.with_compensator(NeuralCompensator())
+    p = population(real, B)
+    kernel.metrics_compiled(real, p[:2], scenario)
+    t_real = best_time(lambda: kernel.metrics_compiled(real, p, scenario), reps)
+    t_ideal = best_time(lambda: kernel.metrics_compiled(ideal, p, scenario), reps)
+    print(
+        f"  neural, every drive stage on (limit, DAC, slew, delay, encoder, noise): "
+        f"{steps / t_real / 1e6:.1f} M/s vs {steps / t_ideal / 1e6:.1f} M/s ideal, same run"
+    )
     tiny = StepScenario(ANGLE, AMPLITUDE, 0.01)  # 10 steps
     t_call = best_time(lambda: kernel.metrics_compiled(system, params[:1], tiny), 20)
     t_pack = best_time(lambda: kernel.kernel._pack(system, params[:1], tiny), 20)
