@@ -17,7 +17,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(VENV)/.installed $@
 
-# The main job: tune the paper's X-Y platform at 15 deg without and with the neural
+# The main job: tune the paper's X-Y platform (realistic paper-xy: SI, +-10 V drive) at 15 deg without and with the neural
 # compensator (warm-started from the first) and print the comparison table -- once with
 # the paper's evolutionary programming, once with the default optimiser (IPOP-CMA-ES).
 demo: $(VENV)/.installed

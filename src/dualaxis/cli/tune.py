@@ -25,7 +25,9 @@ OptDesign = Annotated[
 ]
 
 
-def _tuning_problem(design: Path | None, angle, compensator, form, fitness, sample_time):
+def _tuning_problem(
+    design: Path | None, angle, compensator, form, fitness, sample_time, platform="paper-xy"
+):
     """The problem the options describe, and the platform preset to record."""
     from ..compensators import make_compensator
     from ..io.design import load_design
@@ -37,12 +39,12 @@ def _tuning_problem(design: Path | None, angle, compensator, form, fitness, samp
             TuningProblem.paper(
                 angle,
                 compensator,
-                platform="paper-xy",  # the realistic table (dualaxis.platforms)
+                platform=platform,  # default: the realistic table (dualaxis.platforms)
                 form=form or "parallel",
                 fitness=fitness,
                 sample_time=sample_time,
             ),
-            "paper-xy",
+            platform,
         )
     d = load_design(design)
     if not isinstance(d.scenario, StepScenario):
@@ -138,6 +140,13 @@ def tune(
         float | None,
         typer.Option(help="Controller sample time without a design file, s (default 1e-3)."),
     ] = None,
+    platform: Annotated[
+        str,
+        typer.Option(
+            help="Platform preset without a design file: paper-xy (realistic, SI, +-10 V "
+            "drive) | paper-xy-ideal (the paper as printed) | watch-polisher-ideal.",
+        ),
+    ] = "paper-xy",
     out: Annotated[
         Path, typer.Option(help="Output directory (design.toml, result.json, PNG figures).")
     ] = Path("runs/tune"),
@@ -156,6 +165,8 @@ def tune(
         comp_kind = compensator
         if comp_kind is None and design is None:
             comp_kind = "neural"
+        if design is not None and platform != "paper-xy":
+            raise DesignError("--platform applies without a design file; the design names its own")
         problem, platform = _tuning_problem(
             design,
             15.0 if angle is None and design is None else angle,
@@ -169,6 +180,7 @@ def tune(
                 spec_steady_state_error,
             ),
             sample_time,
+            platform,
         )
         if baseline and problem.system.compensator.kind == "none":
             raise DesignError(
