@@ -13,7 +13,7 @@ Kinds
 
 from __future__ import annotations
 
-from .base import Compensator, CompiledStage, check_filter
+from .base import Compensator, CompiledStage, DerivativeState, check_filter
 from .neural import NeuralCompensator
 from .none import NoCompensator
 from .pid import PIDCompensator
@@ -23,6 +23,7 @@ __all__ = [
     "KINDS",
     "Compensator",
     "CompiledStage",
+    "DerivativeState",
     "NeuralCompensator",
     "NoCompensator",
     "PIDCompensator",

@@ -28,18 +28,40 @@ from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from ..controllers import filtered_derivative
 from ..errors import DesignError
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from ..stability.coupling import LoopContext
 
-__all__ = ["Compensator", "CompiledStage", "check_filter"]
+__all__ = ["Compensator", "CompiledStage", "DerivativeState", "check_filter"]
 
 
 def check_filter(n: Any, what: str = "compensator derivative filter N") -> None:
     """Refuse a derivative-filter bandwidth that is not positive (rad/s) or ``inf``."""
     if isinstance(n, bool) or not isinstance(n, int | float) or math.isnan(n) or n <= 0:
         raise DesignError(f"{what} must be positive (rad/s) or inf, got {n!r}")
+
+
+class DerivativeState:
+    """Reference-update state of a compensator with a filtered derivative of ``eps``
+    (:func:`dualaxis.controllers.filtered_derivative`) among its inputs, for ``nb``
+    candidates; a subclass adds the compensator's other state.
+
+    ``filter_time`` is ``Tf = 1/N`` (s; 0 for the backward difference), ``h`` the sample
+    time (s).
+    """
+
+    def __init__(self, nb: int, filter_time: float, h: float):
+        self.deriv = np.zeros(nb)
+        self.prev = np.zeros(nb)
+        self.filter_time, self.h = filter_time, h
+
+    def derivative(self, eps: np.ndarray) -> np.ndarray:
+        """Advance the filter by one sample of ``eps`` (m); returns ``D eps`` (m/s)."""
+        self.deriv = filtered_derivative(self.deriv, eps, self.prev, self.filter_time, self.h)
+        self.prev = eps
+        return self.deriv
 
 
 class CompiledStage(NamedTuple):

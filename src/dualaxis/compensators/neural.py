@@ -24,7 +24,7 @@ from numba import njit
 
 from ..controllers import filtered_derivative
 from ..errors import DesignError
-from .base import Compensator, CompiledStage, check_filter
+from .base import Compensator, CompiledStage, DerivativeState, check_filter
 from .fast_tanh import fast_tanh
 from .registry import register
 
@@ -74,13 +74,6 @@ def _update(ws, cp, cs, eps, d, n, h):
         o = q * n
         for j in range(n):
             d[j] += cp[2 * nh + q, j] * (lam * zout[o + j] - st[2, j])
-
-
-class _State:
-    def __init__(self, nb: int, filter_time: float, h: float):
-        self.deriv = np.zeros(nb)
-        self.prev = np.zeros(nb)
-        self.filter_time, self.h = filter_time, h
 
 
 @register
@@ -207,13 +200,11 @@ class NeuralCompensator(Compensator):
         return np.sum(w2 * (self.activation(pre) - self.activation(b)[:, None]), axis=1)
 
     # ------------------------------------------------------------------ simulation
-    def reference_init(self, params: np.ndarray, sample_time: float) -> _State:
-        return _State(params.shape[0], self.filter_time, sample_time)
+    def reference_init(self, params: np.ndarray, sample_time: float) -> DerivativeState:
+        return DerivativeState(params.shape[0], self.filter_time, sample_time)
 
     def reference_step(self, state: Any, params: np.ndarray, eps: np.ndarray) -> np.ndarray:
-        state.deriv = filtered_derivative(state.deriv, eps, state.prev, state.filter_time, state.h)
-        state.prev = eps
-        return self.output(params, np.stack([eps, state.deriv], axis=1))
+        return self.output(params, np.stack([eps, state.derivative(eps)], axis=1))
 
     def compiled(self) -> CompiledStage:
         return CompiledStage(

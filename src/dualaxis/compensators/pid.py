@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from ..controllers import filtered_derivative
-from .base import Compensator, CompiledStage, check_filter
+from .base import Compensator, CompiledStage, DerivativeState, check_filter
 from .registry import register
 
 __all__ = ["PIDCompensator"]
@@ -45,12 +45,10 @@ def _update(ws, cp, cs, eps, d, n, h):
         d[j] = cp[0, j] * e + cp[1, j] * ic + cp[2, j] * dc
 
 
-class _State:
+class _State(DerivativeState):
     def __init__(self, nb: int, filter_time: float, h: float):
+        super().__init__(nb, filter_time, h)
         self.integral = np.zeros(nb)
-        self.deriv = np.zeros(nb)
-        self.prev = np.zeros(nb)
-        self.filter_time, self.h = filter_time, h
 
 
 @register
@@ -99,9 +97,8 @@ class PIDCompensator(Compensator):
 
     def reference_step(self, state: Any, params: np.ndarray, eps: np.ndarray) -> np.ndarray:
         state.integral = state.integral + state.h * eps
-        state.deriv = filtered_derivative(state.deriv, eps, state.prev, state.filter_time, state.h)
-        state.prev = eps
-        return params[:, 0] * eps + params[:, 1] * state.integral + params[:, 2] * state.deriv
+        deriv = state.derivative(eps)
+        return params[:, 0] * eps + params[:, 1] * state.integral + params[:, 2] * deriv
 
     def compiled(self) -> CompiledStage:
         return CompiledStage(_init, _update, np.array([self.filter_time]))
