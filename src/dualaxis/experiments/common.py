@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,10 +19,15 @@ from ..contour import Path
 from ..errors import DesignError
 from ..fitness import Fitness
 from ..io.jsonio import to_jsonable
+from ..metrics import contour_stats
 from ..scenarios import TrajectoryScenario
 from .paper import TABLE1_ANGLES
 
+if TYPE_CHECKING:
+    from ..simulation import SimulationResult
+
 __all__ = [
+    "STATS",
     "VERDICTS",
     "CaseResult",
     "Claim",
@@ -32,6 +37,7 @@ __all__ = [
     "Table",
     "close_to",
     "fmt",
+    "path_errors",
 ]
 
 #: The three verdicts a claim can get.
@@ -381,6 +387,30 @@ def path_of(scenario: TrajectoryScenario) -> Path:
     if scenario.path is None:
         raise DesignError(f"scenario {scenario.name!r} has no path for the true contour error")
     return scenario.path
+
+
+#: The contour-error statistics :func:`path_errors` keeps of a run (the path's units).
+STATS = ("eq1_max", "eq1_rms", "true_max", "true_rms")
+
+
+def path_errors(result: SimulationResult, path: Path) -> dict[str, Any]:
+    """The contour errors of ``result``'s first candidate against ``path``.
+
+    Returns ``result``, ``true`` (the nearest-point distance per sample) and the
+    :data:`STATS` ``eq1_max``, ``eq1_rms`` (Eq. 1), ``true_max``, ``true_rms`` (RMS
+    time-weighted, as :func:`dualaxis.metrics.contour_stats`).
+    """
+    true = path.distance(result.x[0], result.y[0])
+    e1 = contour_stats(result.t, result.contour_error[0])
+    tr = contour_stats(result.t, true)
+    return {
+        "result": result,
+        "true": true,
+        "eq1_max": float(e1["max"]),
+        "eq1_rms": float(e1["rms"]),
+        "true_max": float(tr["max"]),
+        "true_rms": float(tr["rms"]),
+    }
 
 
 def tune_with_progress(

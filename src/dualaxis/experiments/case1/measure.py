@@ -7,6 +7,7 @@ series); what they mean for the paper's claims is :mod:`.claims`, how they are s
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,6 +18,7 @@ from ...metrics import Metrics
 from ...scenarios import StepScenario
 from ...simulation import SimulationResult, simulate, simulate_metrics
 from ...stability import nominal_stable
+from ...system import DualAxisSystem
 from ..common import Progress, Settings, _no_progress
 from ..paper import SPEC_XY, TABLE1
 from ..systems import characteristic_polynomials, xy_system
@@ -59,6 +61,19 @@ def _axis_rows(m: Metrics, v: dict, i: int) -> dict:
     return out
 
 
+def _printed_steps(
+    settings: Settings, forms: tuple[str, ...], angles: tuple[float, ...] | None
+) -> Iterator[tuple[str, DualAxisSystem, float, np.ndarray, StepScenario]]:
+    """``(form, system, angle, printed gains, unit step along the angle)`` for each PID
+    form and each Table 1 row of ``angles`` (default all 13), form by form."""
+    angles = tuple(sorted(TABLE1)) if angles is None else tuple(angles)
+    for form in forms:
+        system = xy_system(form, settings.sample_time)
+        for a in angles:
+            sc = StepScenario(a, 1.0, settings.step_duration)
+            yield form, system, a, np.asarray(TABLE1[a], float), sc
+
+
 def check_printed_table1(
     settings: Settings,
     *,
@@ -86,27 +101,22 @@ def check_printed_table1(
         One per (angle, form, variant) with keys ``angle_deg``, ``form``, ``variant``
         (``"printed"`` or ``"x*1000"``), ``gains`` and ``x``/``y`` metrics.
     """
-    angles = tuple(sorted(TABLE1)) if angles is None else tuple(angles)
     out = []
-    for form in forms:
-        system = xy_system(form, settings.sample_time)
-        for a in angles:
-            g = np.asarray(TABLE1[a], float)
-            gs = g.copy()
-            gs[:3] *= x_factor
-            sc = StepScenario(a, 1.0, settings.step_duration)
-            m = simulate_metrics(system, np.vstack([g, gs]), sc)
-            v = SPEC_XY.verdicts(m, sc.amplitude)
-            for i, variant in enumerate(("printed", f"x*{x_factor:g}")):
-                out.append(
-                    {
-                        "angle_deg": a,
-                        "form": form,
-                        "variant": variant,
-                        "gains": (g if i == 0 else gs).tolist(),
-                        **_axis_rows(m, v, i),
-                    }
-                )
+    for form, system, a, g, sc in _printed_steps(settings, forms, angles):
+        gs = g.copy()
+        gs[:3] *= x_factor
+        m = simulate_metrics(system, np.vstack([g, gs]), sc)
+        v = SPEC_XY.verdicts(m, sc.amplitude)
+        for i, variant in enumerate(("printed", f"x*{x_factor:g}")):
+            out.append(
+                {
+                    "angle_deg": a,
+                    "form": form,
+                    "variant": variant,
+                    "gains": (g if i == 0 else gs).tolist(),
+                    **_axis_rows(m, v, i),
+                }
+            )
     return out
 
 
@@ -139,41 +149,36 @@ def scale_scan(
     lo_e, hi_e, n = settings.scale_exponents
     # 1 and the unit factor are always on the grid, so both can be read off exactly.
     factors = np.unique(np.r_[np.logspace(lo_e, hi_e, int(n)), 1.0, UNIT_FACTOR])
-    angles = tuple(sorted(TABLE1)) if angles is None else tuple(angles)
     out = []
-    for form in forms:
-        system = xy_system(form, settings.sample_time)
-        for a in angles:
-            g = np.asarray(TABLE1[a], float)
-            sc = StepScenario(a, 1.0, settings.step_duration)
-            for ax, cols in (("x", slice(0, 3)), ("y", slice(3, 6))):
-                pop = np.repeat(g[None, :], factors.size, axis=0)
-                pop[:, cols] *= factors[:, None]
-                m = simulate_metrics(system, pop, sc)
-                v = SPEC_XY.verdicts(m, sc.amplitude)[ax]
-                am = getattr(m, ax)
-                stable = np.all(nominal_stable(system, pop), axis=1)
-                met = np.asarray(v["met"], bool) & stable
-                ok = factors[met]
-                out.append(
-                    {
-                        "angle_deg": a,
-                        "form": form,
-                        "axis": ax,
-                        "commanded": bool(am.commanded[0]),
-                        "factors": factors,
-                        "met": met,
-                        "stable": stable,
-                        "rise_time": am.rise_time,
-                        "settling_time": am.settling_time,
-                        "overshoot": am.overshoot,
-                        "steady_state_error": am.steady_state_error,
-                        "lo": float(ok.min()) if ok.size else None,
-                        "hi": float(ok.max()) if ok.size else None,
-                        "unit_factor_met": bool(met[np.argmin(np.abs(factors - UNIT_FACTOR))]),
-                        "printed_met": bool(met[np.argmin(np.abs(factors - 1.0))]),
-                    }
-                )
+    for form, system, a, g, sc in _printed_steps(settings, forms, angles):
+        for ax, cols in (("x", slice(0, 3)), ("y", slice(3, 6))):
+            pop = np.repeat(g[None, :], factors.size, axis=0)
+            pop[:, cols] *= factors[:, None]
+            m = simulate_metrics(system, pop, sc)
+            v = SPEC_XY.verdicts(m, sc.amplitude)[ax]
+            am = getattr(m, ax)
+            stable = np.all(nominal_stable(system, pop), axis=1)
+            met = np.asarray(v["met"], bool) & stable
+            ok = factors[met]
+            out.append(
+                {
+                    "angle_deg": a,
+                    "form": form,
+                    "axis": ax,
+                    "commanded": bool(am.commanded[0]),
+                    "factors": factors,
+                    "met": met,
+                    "stable": stable,
+                    "rise_time": am.rise_time,
+                    "settling_time": am.settling_time,
+                    "overshoot": am.overshoot,
+                    "steady_state_error": am.steady_state_error,
+                    "lo": float(ok.min()) if ok.size else None,
+                    "hi": float(ok.max()) if ok.size else None,
+                    "unit_factor_met": bool(met[np.argmin(np.abs(factors - UNIT_FACTOR))]),
+                    "printed_met": bool(met[np.argmin(np.abs(factors - 1.0))]),
+                }
+            )
     return out
 
 

@@ -266,7 +266,7 @@ def case1_figures(
     """Our gains against the printed ones, Figs. 5-6 (from ``fig5``, see
     :func:`~.measure.fig5_simulation`; left out when it is ``None``) and the unit scan at
     ``case2_angle``."""
-    from ..plotting import new_figure
+    from ..plotting import label_axes, new_figure, step_responses
 
     figs = []
     # Table 1 gains, ours against printed.
@@ -300,10 +300,14 @@ def case1_figures(
                 ax.semilogy(
                     angles_o[~c], ours[~c, j], "x", color="0.5", label="ours (axis not commanded)"
                 )
-            ax.set_xlabel("contour angle θ (deg)")
-            ax.set_ylabel(f"{names[col]}_{ax_name.lower()} ({units[col]})")
             ax.set_xticks(np.arange(-90, 91, 30))
-            ax.grid(True, which="both", alpha=0.3)
+            label_axes(
+                ax,
+                "contour angle θ (deg)",
+                f"{names[col]}_{ax_name.lower()} ({units[col]})",
+                log_grid=True,
+                legend=False,
+            )
     axes[0][0].legend(fontsize=7)
     axes[1][0].legend(fontsize=7)
     figs.append(
@@ -319,22 +323,11 @@ def case1_figures(
     a = settings.case2_angle
     if fig5 is not None:
         sim, sc = fig5
-        tx, ty = sc.targets
         labels = ("ours (tuned)", "paper Table 1 as printed", "paper Table 1, X gains ×1000")
         styles = ("-", "--", ":")
-        fig, axes = new_figure(1, 2, size=(11, 4))
-        for k, (ax, sig, tgt, nm) in enumerate(
-            ((axes[0][0], sim.x, tx, "X"), (axes[0][1], sim.y, ty, "Y"))
-        ):
-            for b in range(3):
-                ax.plot(sim.t, sig[b] / tgt, styles[b], label=labels[b])
-            ax.axhline(1.05, color="C3", lw=0.8, ls="--", label="5 % overshoot limit")
-            ax.axhspan(0.98, 1.02, color="0.85", label="2 % band")
-            ax.set_xlabel("time (s)")
-            ax.set_ylabel(f"{nm} position / commanded ({tgt:.4g} m)")
-            ax.set_title(f"({'ab'[k]}) {nm} axis, θ = {a:g}°")
-            ax.grid(True, alpha=0.3)
-        axes[0][0].legend(fontsize=7, loc="lower right")
+        fig = step_responses(
+            [(labels[b], styles[b], sim.t, sim.x[b], sim.y[b]) for b in range(3)], sc.targets, a
+        )
         figs.append(
             FigureItem(
                 "case1_fig5_step_responses",
@@ -346,15 +339,9 @@ def case1_figures(
         fig, axes = new_figure(1, 2, size=(11, 4))
         axes[0][0].plot(sim.t, sim.contour_error[0] * 1e6, label=labels[0])
         axes[0][0].plot(sim.t, sim.contour_error[2] * 1e6, ":", label=labels[2])
-        axes[0][0].set_ylabel("contour error ε (µm)")
-        axes[0][0].set_title("(a) ours and printed ×1000")
         axes[0][1].plot(sim.t, sim.contour_error[1] * 1e3, "--", color="C1", label=labels[1])
-        axes[0][1].set_ylabel("contour error ε (mm)")
-        axes[0][1].set_title("(b) printed Table 1 gains")
-        for ax in (axes[0][0], axes[0][1]):
-            ax.set_xlabel("time (s)")
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=7)
+        label_axes(axes[0][0], "time (s)", "contour error ε (µm)", "(a) ours and printed ×1000")
+        label_axes(axes[0][1], "time (s)", "contour error ε (mm)", "(b) printed Table 1 gains")
         figs.append(
             FigureItem(
                 "case1_fig6_contour_error",
@@ -385,9 +372,9 @@ def case1_figures(
                     ax.loglog(r["factors"], y, label=r["form"])
             ax.axhline(limit, color="C3", ls="--", lw=0.8, label="specification")
             ax.axvline(UNIT_FACTOR, color="0.3", ls=":", lw=0.8, label="×1000")
-            ax.set_xlabel("scale factor on the printed X gains")
-            ax.set_ylabel(label)
-            ax.grid(True, which="both", alpha=0.3)
+            label_axes(
+                ax, "scale factor on the printed X gains", label, log_grid=True, legend=False
+            )
         axes[0][0].legend(fontsize=7)
         figs.append(
             FigureItem(

@@ -97,24 +97,18 @@ _CURVES = (("ours_none", "--"), ("ours_neural", "-"), ("ours_neural_alt", ":"))
 def case2_figures(settings: Settings, sims: dict[str, SimulationResult]) -> list[FigureItem]:
     """Fig. 7 (step responses) and the contour error with the compensator's output, from
     the designs' time series ``sims`` (:func:`~.measure.measure_designs`)."""
-    from ..plotting import new_figure
+    from ..plotting import label_axes, new_figure, step_responses
 
     a = settings.case2_angle
-    tx, ty = StepScenario(a, 1.0, settings.step_duration).targets
-    fig, axes = new_figure(1, 2, size=(11, 4))
-    for k, (ax, nm, tgt) in enumerate(((axes[0][0], "x", tx), (axes[0][1], "y", ty))):
-        for key, style in _CURVES:
-            if key not in sims:
-                continue
-            s = sims[key]
-            ax.plot(s.t, getattr(s, nm)[0] / tgt, style, label=_DESIGN_LABELS[key])
-        ax.axhline(1.05, color="C3", lw=0.8, ls="--", label="5 % overshoot limit")
-        ax.axhspan(0.98, 1.02, color="0.85", label="2 % band")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel(f"{nm.upper()} position / commanded ({tgt:.4g} m)")
-        ax.set_title(f"({'ab'[k]}) {nm.upper()} axis, θ = {a:g}°")
-        ax.grid(True, alpha=0.3)
-    axes[0][0].legend(fontsize=7, loc="lower right")
+    fig = step_responses(
+        [
+            (_DESIGN_LABELS[key], style, sims[key].t, sims[key].x[0], sims[key].y[0])
+            for key, style in _CURVES
+            if key in sims
+        ],
+        StepScenario(a, 1.0, settings.step_duration).targets,
+        a,
+    )
     figs = [
         FigureItem(
             "case2_fig7_step_responses",
@@ -130,14 +124,8 @@ def case2_figures(settings: Settings, sims: dict[str, SimulationResult]) -> list
         s = sims[key]
         axes[0][0].plot(s.t, s.contour_error[0] * 1e6, style, label=_DESIGN_LABELS[key])
         axes[0][1].plot(s.t, s.d[0], style, label=_DESIGN_LABELS[key])
-    axes[0][0].set_ylabel("contour error ε (µm)")
-    axes[0][0].set_title("(a) contour error (Eq. 1)")
-    axes[0][1].set_ylabel("compensator output d (V)")
-    axes[0][1].set_title("(b) compensator output")
-    for ax in (axes[0][0], axes[0][1]):
-        ax.set_xlabel("time (s)")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+    label_axes(axes[0][0], "time (s)", "contour error ε (µm)", "(a) contour error (Eq. 1)")
+    label_axes(axes[0][1], "time (s)", "compensator output d (V)", "(b) compensator output")
     figs.append(
         FigureItem(
             "case2_contour_error",

@@ -29,16 +29,14 @@ The simulations are :mod:`.measure`, the verdicts :mod:`.claims`, the report's p
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from typing import Unpack
 
-import numpy as np
-
-from ...system import DualAxisSystem
 from ..common import CaseResult, Progress, Settings, _no_progress
 from .claims import case3_claims, feed_at
 from .measure import (
     ALT,
     Tracking,
+    TrackingInputs,
     case3_data,
     commanded_schedule,
     curve,
@@ -48,12 +46,10 @@ from .measure import (
 )
 from .present import case3_figures, case3_tables, case3_text
 
-if TYPE_CHECKING:
-    from ...tuning import GainSchedule
-
 __all__ = [
     "ALT",
     "Tracking",
+    "TrackingInputs",
     "commanded_schedule",
     "curve",
     "feed_at",
@@ -65,14 +61,7 @@ __all__ = [
 
 
 def reproduce_case3(
-    settings: Settings,
-    progress: Progress = _no_progress,
-    *,
-    schedule: GainSchedule,
-    commanded: np.ndarray,
-    neural_system: DualAxisSystem,
-    neural_params: np.ndarray,
-    alt: tuple[DualAxisSystem, np.ndarray] | None = None,
+    settings: Settings, progress: Progress = _no_progress, **inputs: Unpack[TrackingInputs]
 ) -> CaseResult:
     """Measure Case 3, judge its claims and lay out its part of the report.
 
@@ -82,13 +71,8 @@ def reproduce_case3(
         The run's settings.
     progress
         Told after each simulation.
-    schedule, commanded
-        Our Case 1 schedule and its ``commanded`` flags ``(n, 2)``.
-    neural_system, neural_params
-        Our Case 2 network: its system and full parameter vector.
-    alt
-        Optionally a second ``(system, params)`` network (tuned with the project's
-        fitness), reported beside it.
+    **inputs
+        Our Case 1 schedule and Case 2 networks (:class:`~.measure.TrackingInputs`).
 
     Returns
     -------
@@ -96,15 +80,7 @@ def reproduce_case3(
         Tables, figures, claims, text and ``data.json`` entry of Case 3.
     """
     t0 = time.perf_counter()
-    m = measure_tracking(
-        settings,
-        progress,
-        schedule=schedule,
-        commanded=commanded,
-        neural_system=neural_system,
-        neural_params=neural_params,
-        alt=alt,
-    )
+    m = measure_tracking(settings, progress, **inputs)
     out = CaseResult(key="case3", title="Case 3 — curve tracking with scheduled gains (Figs. 8-9)")
     out.tables += case3_tables(m)
     out.claims += case3_claims(settings, m.runs, m.sweep)

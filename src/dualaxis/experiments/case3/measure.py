@@ -6,19 +6,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NotRequired, TypedDict, Unpack
 
 import numpy as np
 
 from ...contour import Path
 from ...io.design import arc_scenario
 from ...io.jsonio import to_jsonable
-from ...metrics import contour_stats
 from ...scenarios import Reference, TrajectoryScenario
 from ...simulation import simulate_reference as simulate
 from ...stability import certify
 from ...system import DualAxisSystem
-from ..common import Progress, Settings, _no_progress, path_of
+from ..common import STATS, Progress, Settings, _no_progress, path_errors, path_of
 from ..systems import xy_system
 
 if TYPE_CHECKING:
@@ -27,6 +26,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ALT",
     "Tracking",
+    "TrackingInputs",
     "case3_data",
     "commanded_schedule",
     "curve",
@@ -37,9 +37,6 @@ __all__ = [
 
 #: Label of the network tuned with the project's fitness.
 ALT = "with neural (project fitness)"
-
-#: The contour-error statistics kept of each run (m).
-STATS = ("eq1_max", "eq1_rms", "true_max", "true_rms")
 
 
 def commanded_schedule(schedule: GainSchedule, commanded: np.ndarray) -> GainSchedule:
@@ -98,27 +95,12 @@ def track(
     schedule: GainSchedule,
     path: Path,
 ) -> dict[str, Any]:
-    """Simulate one design on a reference with scheduled gains; contour errors in m.
-
-    Returns ``result`` (the :class:`~dualaxis.simulation.SimulationResult`), ``true`` (the
-    nearest-point distance per sample) and ``eq1_max``, ``eq1_rms``, ``true_max``,
-    ``true_rms`` (m; RMS time-weighted, as :func:`dualaxis.metrics.contour_stats`).
-    """
+    """Simulate one design on a reference with scheduled gains; its
+    :func:`~dualaxis.experiments.common.path_errors` (m)."""
     gains = schedule.gains_at(reference.theta)
     p = np.asarray(params, float).copy()
     p[:6] = gains[0]
-    r = simulate(system, p, reference, scheduled_gains=gains)
-    true = path.distance(r.x[0], r.y[0])
-    e1 = contour_stats(r.t, r.contour_error[0])
-    tr = contour_stats(r.t, true)
-    return {
-        "result": r,
-        "true": true,
-        "eq1_max": float(e1["max"]),
-        "eq1_rms": float(e1["rms"]),
-        "true_max": float(tr["max"]),
-        "true_rms": float(tr["rms"]),
-    }
+    return path_errors(simulate(system, p, reference, scheduled_gains=gains), path)
 
 
 def certify_along(
@@ -175,15 +157,30 @@ class Tracking:
     certificate: list[dict[str, Any]]
 
 
+class TrackingInputs(TypedDict):
+    """What Case 3 takes from Cases 1-2: the keyword arguments of :func:`measure_tracking`
+    and :func:`~dualaxis.experiments.case3.reproduce_case3`.
+
+    Keys
+    ----
+    schedule, commanded
+        Our Case 1 schedule and its ``commanded`` flags ``(n, 2)``.
+    neural_system, neural_params
+        Our Case 2 network: its system and full parameter vector.
+    alt
+        Optionally (default ``None``) a second ``(system, params)`` network (tuned with
+        the project's fitness), measured beside it.
+    """
+
+    schedule: GainSchedule
+    commanded: np.ndarray
+    neural_system: DualAxisSystem
+    neural_params: np.ndarray
+    alt: NotRequired[tuple[DualAxisSystem, np.ndarray] | None]
+
+
 def measure_tracking(
-    settings: Settings,
-    progress: Progress = _no_progress,
-    *,
-    schedule: GainSchedule,
-    commanded: np.ndarray,
-    neural_system: DualAxisSystem,
-    neural_params: np.ndarray,
-    alt: tuple[DualAxisSystem, np.ndarray] | None = None,
+    settings: Settings, progress: Progress = _no_progress, **inputs: Unpack[TrackingInputs]
 ) -> Tracking:
     """Track the curve, its one-axis variants and the feed sweep with every design, and
     certify the networks along the curve.
@@ -194,19 +191,16 @@ def measure_tracking(
         Curve, feeds, form and sample time come from here.
     progress
         Told after each simulation.
-    schedule, commanded
-        Our Case 1 schedule and its ``commanded`` flags ``(n, 2)``.
-    neural_system, neural_params
-        Our Case 2 network: its system and full parameter vector.
-    alt
-        Optionally a second ``(system, params)`` network (tuned with the project's
-        fitness), measured beside it.
+    **inputs
+        The schedule and the networks (:class:`TrackingInputs`).
 
     Returns
     -------
     Tracking
         The runs, the sweep and the certificates.
     """
+    schedule, commanded = inputs["schedule"], inputs["commanded"]
+    alt = inputs.get("alt")
     h = settings.sample_time
     # Gains of an axis that the tuning move did not command are meaningful only when the
     # fitness scored that axis on its own step; otherwise take the nearest commanded node's.
@@ -215,10 +209,10 @@ def measure_tracking(
     else:
         sched = schedule
     none_sys = xy_system(settings.form, h)
-    nn_sys = neural_system
+    nn_sys = inputs["neural_system"]
     # The scheduled gains replace the first six parameters, so zeros stand in for them.
     p_none = np.zeros(6)
-    p_nn = np.asarray(neural_params, float)
+    p_nn = np.asarray(inputs["neural_params"], float)
     designs = {"without": (none_sys, p_none), "with neural": (nn_sys, p_nn)}
     if alt is not None:
         designs[ALT] = (alt[0], np.asarray(alt[1], float))

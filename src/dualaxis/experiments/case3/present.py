@@ -119,7 +119,7 @@ def _styles(runs: dict[str, dict[str, dict]]) -> list[tuple[str, str]]:
 def case3_figures(settings: Settings, m: Tracking) -> list[FigureItem]:
     """Fig. 8 (path and contour errors), Fig. 9 (one axis held), the feed sweep (when it
     has more than one feed) and the scheduled gains along the curve."""
-    from ..plotting import new_figure
+    from ..plotting import label_axes, new_figure
 
     ref, runs, sweep, sched = m.reference, m.runs, m.sweep, m.schedule
 
@@ -145,11 +145,7 @@ def case3_figures(settings: Settings, m: Tracking) -> list[FigureItem]:
             y = c[k]["true"] if key == "true" else np.abs(r.contour_error[0])
             ax.plot(r.t, y * 1e6, style, label=k)
         ax.axhline(CASE3_CONTOUR_UM["curve"], color="C3", ls=":", lw=1, label="paper: 13 µm")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel(label)
-        ax.set_title(f"({'abc'[col]}) {label.split(' (')[0]}")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        label_axes(ax, "time (s)", label, f"({'abc'[col]}) {label.split(' (')[0]}")
     figs.append(
         FigureItem(
             "case3_fig8_curve_tracking",
@@ -169,11 +165,7 @@ def case3_figures(settings: Settings, m: Tracking) -> list[FigureItem]:
             ax.plot(r.t, r.contour_error[0] * 1e6, style, label=k)
         ax.axhline(lim, color="C3", ls=":", lw=1, label=f"paper: {lim:g} µm")
         ax.axhline(-lim, color="C3", ls=":", lw=1)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("Eq. 1 contour error ε (µm)")
-        ax.set_title(title)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        label_axes(ax, "time (s)", "Eq. 1 contour error ε (µm)", title)
     figs.append(
         FigureItem(
             "case3_fig9_one_axis_fixed",
@@ -191,10 +183,7 @@ def case3_figures(settings: Settings, m: Tracking) -> list[FigureItem]:
             ax.loglog(f, [r[k]["true_max"] * 1e6 for r in sweep], style + "o", label=f"{k}, true")
             ax.loglog(f, [r[k]["eq1_max"] * 1e6 for r in sweep], style + "x", label=f"{k}, Eq. 1")
         ax.axhline(13.0, color="C3", ls=":", label="paper: 13 µm")
-        ax.set_xlabel("feed (mm/s)")
-        ax.set_ylabel("maximum contour error (µm)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        label_axes(ax, "feed (mm/s)", "maximum contour error (µm)", log_grid=True)
         figs.append(
             FigureItem(
                 "case3_feed_sweep",
@@ -211,11 +200,13 @@ def case3_figures(settings: Settings, m: Tracking) -> list[FigureItem]:
         ax = axes[0][col]
         for j, lab in zip(cols, ("kp", "ki", "kd"), strict=True):
             ax.semilogy(th, g[:, j], label=lab)
-        ax.set_xlabel("tangent angle θ (deg)")
-        ax.set_ylabel(f"{nm}-axis gain (V/m, V/(m·s), V·s/m)")
-        ax.set_title(f"({'ab'[col]}) {nm} axis")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        label_axes(
+            ax,
+            "tangent angle θ (deg)",
+            f"{nm}-axis gain (V/m, V/(m·s), V·s/m)",
+            f"({'ab'[col]}) {nm} axis",
+            log_grid=True,
+        )
     figs.append(
         FigureItem(
             "case3_schedule",

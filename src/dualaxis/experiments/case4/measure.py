@@ -19,13 +19,12 @@ from ...compensators import Compensator
 from ...controllers import FORMS
 from ...fitness import Fitness, evaluate_fitness
 from ...io.jsonio import to_jsonable
-from ...metrics import contour_stats
 from ...optim import OptimizationResult
 from ...scenarios import StepScenario
 from ...simulation import simulate, simulate_metrics
 from ...stability import certify
 from ...system import DualAxisSystem
-from ..common import Settings, path_of
+from ..common import STATS, Settings, path_errors, path_of
 from ..paper import CASE4_CHAR_POLY, CASE4_GAINS, SPEC_POLISHER
 from ..systems import characteristic_polynomials, xy_system
 
@@ -45,9 +44,6 @@ __all__ = [
     "polisher_system",
     "tuning_fitness",
 ]
-
-#: The contour-error statistics kept of each path run (m or rad, mixed).
-STATS = ("eq1_max", "eq1_rms", "true_max", "true_rms")
 
 
 def polisher_gains() -> np.ndarray:
@@ -157,18 +153,7 @@ def path_runs(
     path = path_of(sc)
     out = {}
     for k, (system, p) in designs.items():
-        r = simulate(system, p, sc)
-        true = path.distance(r.x[0], r.y[0])
-        e1 = contour_stats(r.t, r.contour_error[0])
-        tr = contour_stats(r.t, true)
-        out[k] = {
-            "result": r,
-            "true": true,
-            "eq1_max": float(e1["max"]),
-            "eq1_rms": float(e1["rms"]),
-            "true_max": float(tr["max"]),
-            "true_rms": float(tr["rms"]),
-        }
+        out[k] = path_errors(simulate(system, p, sc), path)
     return out
 
 

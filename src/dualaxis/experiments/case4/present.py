@@ -184,7 +184,7 @@ def case4_text(settings: Settings, m: Case4Measurements) -> list[str]:
 def case4_figures(settings: Settings, m: Case4Measurements) -> list[FigureItem]:
     """The kinematics, Fig. 12 (the polishing path), Fig. 13 (errors against the line
     angle) and the true contour error along the path."""
-    from ..plotting import new_figure
+    from ..plotting import label_axes, new_figure
 
     path_runs, sweep = m.path, m.sweep
 
@@ -201,19 +201,16 @@ def case4_figures(settings: Settings, m: Case4Measurements) -> list[FigureItem]:
         "--",
         label="X (matrix equation, shifted to agree at 0°)",
     )
-    ax.set_xlabel("working angle θφ (deg)")
-    ax.set_ylabel("X command (mm)")
-    ax.set_title("(a) X command")
-    ax.legend(fontsize=7)
-    ax.grid(True, alpha=0.3)
+    label_axes(ax, "working angle θφ (deg)", "X command (mm)", "(a) X command")
     ax = axes[0][1]
     ax.plot(th, mv["Y_move"] - mv["Y_move"][60], label="Y − Y(0)")
     ax.plot(th, mv["Z_move"] - mv["Z_move"][60], label="Z − Z(0)")
-    ax.set_xlabel("working angle θφ (deg)")
-    ax.set_ylabel("displacement (mm)")
-    ax.set_title("(b) Y and Z moves the rewritten equations imply")
-    ax.legend(fontsize=7)
-    ax.grid(True, alpha=0.3)
+    label_axes(
+        ax,
+        "working angle θφ (deg)",
+        "displacement (mm)",
+        "(b) Y and Z moves the rewritten equations imply",
+    )
     figs.append(
         FigureItem(
             "case4_kinematics",
@@ -231,21 +228,18 @@ def case4_figures(settings: Settings, m: Case4Measurements) -> list[FigureItem]:
     for k, style in curves:
         r = path_runs[k]["result"]
         ax.plot(np.degrees(r.x[0]), r.y[0] * 1e3, style, lw=1, label=DESIGN_LABELS[k])
-    ax.set_xlabel("φ − φ₀ (deg)")
-    ax.set_ylabel("X − X₀ (mm)")
-    ax.set_title("(a) whole path")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    label_axes(ax, "φ − φ₀ (deg)", "X − X₀ (mm)", "(a) whole path")
     # The deviations are micrometres on a 30 mm path: enlarge the deviation itself.
     ax = axes[0][1]
     for k, style in curves:
         r = path_runs[k]["result"]
         ax.plot(np.degrees(ref.x), r.contour_error[0] * 1e6, style, lw=1, label=DESIGN_LABELS[k])
-    ax.set_xlabel("reference φ − φ₀ (deg)")
-    ax.set_ylabel("deviation from the path, Eq. 1 (µrad/µm)")
-    ax.set_title("(b) local enlargement: deviation normal to the path")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    label_axes(
+        ax,
+        "reference φ − φ₀ (deg)",
+        "deviation from the path, Eq. 1 (µrad/µm)",
+        "(b) local enlargement: deviation normal to the path",
+    )
     figs.append(
         FigureItem(
             "case4_fig12_polishing_path",
@@ -271,12 +265,10 @@ def case4_figures(settings: Settings, m: Case4Measurements) -> list[FigureItem]:
                 "o-" if k != "none" else "x:",
                 label=DESIGN_LABELS[k],
             )
-        ax.set_xlabel("line angle θ in the φ–X plane (deg)")
-        ax.set_ylabel("max. contour error |ε| (µrad/µm)")
-        ax.set_title(title)
         ax.set_xticks(np.arange(-90, 91, 30))
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        label_axes(
+            ax, "line angle θ in the φ–X plane (deg)", "max. contour error |ε| (µrad/µm)", title
+        )
     figs.append(
         FigureItem(
             "case4_fig13_contour_error",
@@ -300,10 +292,7 @@ def case4_figures(settings: Settings, m: Case4Measurements) -> list[FigureItem]:
     for k, style in styles:
         r = path_runs[k]["result"]
         ax.plot(r.t, path_runs[k]["true"] * 1e6, linestyle=style, label=DESIGN_LABELS[k])
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("true contour error (µrad/µm)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    label_axes(ax, "time (s)", "true contour error (µrad/µm)")
     figs.append(
         FigureItem("case4_path_contour_error", "Contour error along the polishing path", fig)
     )
