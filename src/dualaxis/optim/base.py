@@ -13,7 +13,7 @@ from __future__ import annotations
 import abc
 import math
 from collections.abc import Callable
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol, TypedDict
 
 import numpy as np
 
@@ -30,7 +30,7 @@ from .termination import (
     Termination,
 )
 
-__all__ = ["AskTell", "FeasibleFn", "Optimizer"]
+__all__ = ["AskTell", "FeasibleFn", "Optimizer", "OptimizerOptions"]
 
 #: ``feasible(x)``: ``(n, dim)`` external candidates -> ``(n,)`` bool, True = keep.
 FeasibleFn = Callable[[np.ndarray], Any]
@@ -48,6 +48,19 @@ class AskTell(Protocol):
     def last_record(self) -> GenerationRecord | None: ...
     @property
     def result(self) -> OptimizationResult: ...
+
+
+class OptimizerOptions(TypedDict, total=False):
+    """The settings every strategy passes on to :class:`Optimizer` (documented there):
+    a strategy's constructor takes them as ``**common: Unpack[OptimizerOptions]``."""
+
+    feasible: FeasibleFn | None
+    max_resamples: int
+    xi: float
+    xi_relative: bool
+    max_generations: int | None
+    max_evaluations: int | None
+    seed: int | np.random.SeedSequence | None
 
 
 def _clean_fitness(fitness: Any, n: int) -> np.ndarray:

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Unpack
 
 import numpy as np
 
 from ..errors import DesignError
 from ._validate import float_setting, int_setting
-from .base import FeasibleFn, Optimizer
+from .base import Optimizer, OptimizerOptions
 from .space import Bounds
 
 __all__ = ["CMAES"]
@@ -72,26 +72,11 @@ class CMAES(Optimizer):
         popsize: int | None = None,
         options: dict[str, Any] | None = None,
         inject: Any = None,
-        feasible: FeasibleFn | None = None,
-        max_resamples: int = 10,
-        xi: float = 1e-5,
-        xi_relative: bool = False,
-        max_generations: int | None = None,
-        max_evaluations: int | None = None,
-        seed: int | np.random.SeedSequence | None = None,
+        **common: Unpack[OptimizerOptions],
     ) -> None:
         import cma  # type: ignore[import-untyped]  # deferred: importing pycma costs ~0.3 s
 
-        super().__init__(
-            bounds,
-            feasible=feasible,
-            max_resamples=max_resamples,
-            xi=xi,
-            xi_relative=xi_relative,
-            max_generations=max_generations,
-            max_evaluations=max_evaluations,
-            seed=seed,
-        )
+        super().__init__(bounds, **common)
         p = self.name
         self.sigma0 = float_setting(sigma0, f"{p}.sigma0", low=0.0, high=1.0)
         if x0 is None:

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Unpack
 
 import numpy as np
 
 from ..errors import DesignError
 from ._validate import float_setting, int_setting
-from .base import FeasibleFn, Optimizer
+from .base import Optimizer, OptimizerOptions
 from .space import BOUNDARY, Bounds
 
 __all__ = ["EvolutionaryProgramming", "tournament_select"]
@@ -164,24 +164,9 @@ class EvolutionaryProgramming(Optimizer):
         selection: str = "plus",
         boundary: str = "reflect",
         initial_population: Any = None,
-        feasible: FeasibleFn | None = None,
-        max_resamples: int = 10,
-        xi: float = 1e-5,
-        xi_relative: bool = False,
-        max_generations: int | None = None,
-        max_evaluations: int | None = None,
-        seed: int | np.random.SeedSequence | None = None,
+        **common: Unpack[OptimizerOptions],
     ) -> None:
-        super().__init__(
-            bounds,
-            feasible=feasible,
-            max_resamples=max_resamples,
-            xi=xi,
-            xi_relative=xi_relative,
-            max_generations=max_generations,
-            max_evaluations=max_evaluations,
-            seed=seed,
-        )
+        super().__init__(bounds, **common)
         p = self.name
         self.n_parents = int_setting(n_parents, f"{p}.n_parents", 2)
         self.n_offspring = int_setting(n_offspring, f"{p}.n_offspring", 1)

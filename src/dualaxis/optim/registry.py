@@ -21,16 +21,22 @@ OPTIMIZERS: dict[str, type[Optimizer]] = {
 }
 
 
-def _keyword_settings(fn: Any) -> list[str]:
-    return [
-        n
-        for n, prm in inspect.signature(fn).parameters.items()
-        if prm.kind is inspect.Parameter.KEYWORD_ONLY
-    ]
+def _keyword_settings(cls: type) -> list[str]:
+    """The keyword-only parameters of ``cls``'s constructor, in order, and those of its
+    bases' constructors that it passes on through a ``**`` parameter."""
+    names: list[str] = []
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass):
+            continue
+        params = inspect.signature(vars(klass)["__init__"]).parameters.values()
+        names += [p.name for p in params if p.kind is p.KEYWORD_ONLY and p.name not in names]
+        if not any(p.kind is p.VAR_KEYWORD for p in params):
+            break
+    return names
 
 
 #: Settings that wrap the optimiser in :class:`IPOPRestarts` (any optimiser).
-RESTART_SETTINGS = tuple(_keyword_settings(IPOPRestarts.__init__))
+RESTART_SETTINGS = tuple(_keyword_settings(IPOPRestarts))
 
 
 def make_optimizer(name: str, bounds: Bounds, **settings: Any) -> Optimizer | IPOPRestarts:
@@ -46,7 +52,7 @@ def make_optimizer(name: str, bounds: Bounds, **settings: Any) -> Optimizer | IP
     if key not in OPTIMIZERS:
         raise DesignError(f"optimizer must be one of {sorted(OPTIMIZERS)}, got {name!r}")
     cls = OPTIMIZERS[key]
-    allowed = _keyword_settings(cls.__init__) + list(RESTART_SETTINGS)
+    allowed = _keyword_settings(cls) + list(RESTART_SETTINGS)
     unknown = sorted(set(settings) - set(allowed))
     if unknown:
         raise DesignError(

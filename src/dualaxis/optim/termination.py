@@ -128,37 +128,37 @@ class FitnessSpread(Termination):
         )
 
 
-class MaxGenerations(Termination):
+class _CounterBudget(Termination):
+    """Budget: stop once the optimiser's counter :attr:`counter` reaches ``limit``."""
+
+    budget: ClassVar[bool] = True
+    #: The ``Optimizer`` attribute counted.
+    counter: ClassVar[str] = ""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = int_setting(limit, self.name, 1)
+
+    def __call__(self, optimizer: Optimizer, parents_fitness: np.ndarray) -> str:
+        if getattr(optimizer, self.counter) < self.limit:
+            return ""
+        return f"{self.name} = {self.limit} reached"
+
+
+class MaxGenerations(_CounterBudget):
     """Budget: stop once ``limit`` generations (ask/tell cycles) are done."""
 
     name: ClassVar[str] = "max_generations"
-    budget: ClassVar[bool] = True
-
-    def __init__(self, limit: int) -> None:
-        self.limit = int_setting(limit, "max_generations", 1)
-
-    def __call__(self, optimizer: Optimizer, parents_fitness: np.ndarray) -> str:
-        if optimizer.generation < self.limit:
-            return ""
-        return f"max_generations = {self.limit} reached"
+    counter: ClassVar[str] = "generation"
 
 
-class MaxEvaluations(Termination):
+class MaxEvaluations(_CounterBudget):
     """Budget: stop once ``limit`` candidates have been evaluated.
 
     Checked after each generation, so a run may end up to one population past it.
     """
 
     name: ClassVar[str] = "max_evaluations"
-    budget: ClassVar[bool] = True
-
-    def __init__(self, limit: int) -> None:
-        self.limit = int_setting(limit, "max_evaluations", 1)
-
-    def __call__(self, optimizer: Optimizer, parents_fitness: np.ndarray) -> str:
-        if optimizer.evaluations < self.limit:
-            return ""
-        return f"max_evaluations = {self.limit} reached"
+    counter: ClassVar[str] = "evaluations"
 
 
 class StrategyCriteria(Termination):
