@@ -109,7 +109,9 @@ def simulate_reference(
 
     sx = np.zeros((nb, px.order))
     sy = np.zeros((nb, py.order))
-    out = {n: np.empty((nb, nk)) for n in ("x", "y", "e_x", "e_y", "eps", "u_x", "u_y", "d")}
+    # Keyed by the SimulationResult fields, in their order.
+    series = ("x", "y", "e_x", "e_y", "contour_error", "u_x", "u_y", "d")
+    out = {n: np.empty((nb, nk)) for n in series}
     sin_t, cos_t = np.sin(ref.theta), np.cos(ref.theta)
     for k in range(nk):
         if sched is not None:
@@ -123,28 +125,8 @@ def simulate_reference(
         d = comp.reference_step(comp_state, pc, eps)
         ux = pid_x.step(ref.x[k], yx, sin_t[k] * d)
         uy = pid_y.step(ref.y[k], yy, -cos_t[k] * d)
-        for name, val in (
-            ("x", yx),
-            ("y", yy),
-            ("e_x", ex),
-            ("e_y", ey),
-            ("eps", eps),
-            ("u_x", ux),
-            ("u_y", uy),
-            ("d", d),
-        ):
+        for name, val in zip(series, (yx, yy, ex, ey, eps, ux, uy, d), strict=True):
             out[name][:, k] = val
         sx = sx @ px.A.T + ux[:, None] * px.B
         sy = sy @ py.A.T + uy[:, None] * py.B
-    return SimulationResult(
-        t=ref.t,
-        reference=ref,
-        x=out["x"],
-        y=out["y"],
-        e_x=out["e_x"],
-        e_y=out["e_y"],
-        contour_error=out["eps"],
-        u_x=out["u_x"],
-        u_y=out["u_y"],
-        d=out["d"],
-    )
+    return SimulationResult(t=ref.t, reference=ref, **out)
