@@ -13,11 +13,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Unpack
 
 from .compensators import NoCompensator
 from .errors import DesignError
-from .tuning import TuneResult, TuningProblem, default_bounds, tune
+from .tuning import TuneOptions, TuneResult, TuningProblem, default_bounds, tune
 
 __all__ = [
     "BASELINE",
@@ -129,22 +129,17 @@ def tune_with_baseline(
     problem: TuningProblem,
     *,
     baseline: bool = True,
-    optimizer: str = "cmaes",
-    seed: int = 0,
-    generations: int | None = None,
-    evaluations: int | None = None,
-    n_parents: int | None = None,
-    n_offspring: int | None = None,
-    popsize: int | None = None,
     platform: str | None = "paper-xy",
     callbacks: CallbackFactory | None = None,
+    **options: Unpack[TuneOptions],
 ) -> BaselineComparison:
     """Tune ``problem``; with ``baseline``, first tune it without compensator
     (:func:`baseline_problem`) and warm-start the compensated run from that run's six PID
     gains.
 
-    Both runs get the same optimiser settings and the same ``seed`` (see
-    :func:`dualaxis.tuning.tune` for them); ``platform`` is recorded in the designs.
+    Both runs get the same ``**options``, the optimiser, budget and ``seed``
+    (:class:`~dualaxis.tuning.TuneOptions`, see :func:`dualaxis.tuning.tune` for them);
+    ``platform`` is recorded in the designs.
     ``callbacks`` (see :data:`CallbackFactory`) is how a caller follows the progress.
     Raises :class:`~dualaxis.errors.DesignError` for a baseline of a problem that has no
     compensator, or bad settings.
@@ -153,20 +148,10 @@ def tune_with_baseline(
         raise DesignError(
             "a baseline is the uncompensated design: the problem needs a pid or neural compensator"
         )
-    options: dict[str, Any] = dict(
-        optimizer=optimizer,
-        seed=seed,
-        generations=generations,
-        evaluations=evaluations,
-        n_parents=n_parents,
-        n_offspring=n_offspring,
-        popsize=popsize,
-        platform=platform,
-    )
 
     def run(name: str, prob: TuningProblem, warm_start=None) -> TuneResult:
         callback = callbacks(name, prob) if callbacks is not None else None
-        return tune(prob, callback=callback, warm_start=warm_start, **options)
+        return tune(prob, callback=callback, warm_start=warm_start, platform=platform, **options)
 
     base = run(BASELINE, baseline_problem(problem)) if baseline else None
     warm = None if base is None else base.params[:6]

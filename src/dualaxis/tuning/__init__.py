@@ -23,6 +23,7 @@ from .tune import (
     CMAES_EVALUATIONS,
     CMAES_RESTARTS,
     CMAES_WARM_SIGMA,
+    TuneOptions,
     tune,
 )
 
@@ -34,6 +35,7 @@ __all__ = [
     "PID_BOUNDS",
     "AngleResult",
     "GainSchedule",
+    "TuneOptions",
     "TuneResult",
     "TuningProblem",
     "default_bounds",

@@ -11,7 +11,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from ..io.atomic import atomic_write_text
 from ..io.jsonio import dumps, finite_or_none
 from .problem import TuningProblem
 from .result import package_versions
-from .tune import optimizer_settings, tune
+from .tune import TuneOptions, optimizer_settings, tune
 
 __all__ = ["AngleResult", "GainSchedule", "parse_angles", "tune_schedule"]
 
@@ -173,26 +173,8 @@ class AngleResult:
 
 def _tune_one(job: dict[str, Any]) -> AngleResult:
     """Worker: tune one angle and return a light, picklable summary."""
-    problem = TuningProblem.paper(
-        job["angle_deg"],
-        job["compensator"],
-        platform=job["platform"],
-        sample_time=job["sample_time"],
-        duration=job["duration"],
-        form=job["form"],
-        fitness=job["fitness"],
-    )
-    r = tune(
-        problem,
-        optimizer=job["optimizer"],
-        seed=job["seed"],
-        generations=job["generations"],
-        evaluations=job["evaluations"],
-        n_parents=job["n_parents"],
-        n_offspring=job["n_offspring"],
-        popsize=job["popsize"],
-        platform=job["platform"],
-    )
+    problem = TuningProblem.paper(job["angle_deg"], **job["problem"])
+    r = tune(problem, seed=job["seed"], **job["tune"])
     verdicts = r.evaluation.verdicts
     return AngleResult(
         angle_deg=job["angle_deg"],
@@ -233,13 +215,6 @@ def tune_schedule(
     angles_deg: Sequence[float],
     *,
     compensator: str = "none",
-    optimizer: str = "cmaes",
-    seed: int = 0,
-    generations: int | None = None,
-    evaluations: int | None = None,
-    n_parents: int | None = None,
-    n_offspring: int | None = None,
-    popsize: int | None = None,
     platform: str = "paper-xy",
     sample_time: float = 1e-3,
     duration: float = 3.0,
@@ -247,43 +222,55 @@ def tune_schedule(
     fitness: Fitness | None = None,
     workers: int = 1,
     progress: Callable[[float, AngleResult], None] | None = None,
+    **options: Unpack[TuneOptions],
 ) -> tuple[GainSchedule, list[AngleResult]]:
     """Tune every angle (in ``workers`` processes); return the schedule and the per-angle
     results in angle order (``[r.to_dict() for r in results]`` is ``results.json``).
 
-    Each angle gets its own seed from ``numpy.random.SeedSequence(seed).spawn``, so the
-    schedule is repeatable whatever the number of workers. ``progress(angle_deg, result)``
-    is called as each angle finishes (in completion order).
+    ``**options`` are the optimiser, budget and seed of every angle's :func:`tune`
+    (:class:`TuneOptions`). Each angle gets its own seed from
+    ``numpy.random.SeedSequence(seed).spawn``, so the schedule is repeatable whatever the
+    number of workers. ``progress(angle_deg, result)`` is called as each angle finishes
+    (in completion order).
     """
     angles = np.sort(np.asarray(angles_deg, float))
+    seed = options.pop("seed", 0)  # the master seed: each angle gets its own
+    optimizer = options.get("optimizer", "cmaes")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise DesignError(f"seed must be a non-negative integer, got {seed!r}")
-    for name, v in (("generations", generations), ("evaluations", evaluations)):
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-            raise DesignError(f"{name} must be a positive integer, got {v!r}")
-    for name, v in (("n_parents", n_parents), ("n_offspring", n_offspring), ("popsize", popsize)):
+    for name in ("generations", "evaluations", "n_parents", "n_offspring", "popsize"):
+        v = options.get(name)
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise DesignError(f"{name} must be a positive integer, got {v!r}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise DesignError(f"workers must be a positive integer, got {workers!r}")
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(angles.size)]
-    base = {
+    problem = {
         "compensator": compensator,
-        "optimizer": optimizer,
-        "generations": generations,
-        "evaluations": evaluations,
-        "n_parents": n_parents,
-        "n_offspring": n_offspring,
-        "popsize": popsize,
         "platform": platform,
         "sample_time": sample_time,
         "duration": duration,
         "form": form,
         "fitness": fitness or Fitness(),
     }
-    jobs = [{**base, "angle_deg": float(a), "seed": s} for a, s in zip(angles, seeds, strict=True)]
+    # Each job: TuningProblem.paper(angle_deg, **problem), tune(..., seed=seed, **tune).
+    jobs = [
+        {
+            "angle_deg": float(a),
+            "seed": s,
+            "problem": problem,
+            "tune": {**options, "platform": platform},
+        }
+        for a, s in zip(angles, seeds, strict=True)
+    ]
     # Validate the settings once in this process, so a bad option fails before forking.
-    optimizer_settings(optimizer, n_parents, n_offspring, popsize, None)
+    optimizer_settings(
+        optimizer,
+        options.get("n_parents"),
+        options.get("n_offspring"),
+        options.get("popsize"),
+        None,
+    )
     done: dict[float, AngleResult] = {}
     if workers == 1:
         for job in jobs:
@@ -324,8 +311,8 @@ def tune_schedule(
             "optimizer": optimizer,
             "seed": seed,
             "angle_seeds": seeds,
-            "generations": generations,
-            "evaluations": evaluations,
+            "generations": options.get("generations"),
+            "evaluations": options.get("evaluations"),
             "platform": platform,
             "sample_time": sample_time,
             "duration": duration,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TypedDict
 
 import numpy as np
 
@@ -24,9 +25,25 @@ __all__ = [
     "CMAES_EVALUATIONS",
     "CMAES_RESTARTS",
     "CMAES_WARM_SIGMA",
+    "TuneOptions",
     "optimizer_settings",
     "tune",
 ]
+
+
+class TuneOptions(TypedDict, total=False):
+    """The optimiser, seed and budget of a tuning run: the keyword arguments of
+    :func:`tune` of that name (documented there, with their defaults), which
+    :func:`~dualaxis.tuning.tune_schedule` and :func:`dualaxis.pipeline.tune_with_baseline`
+    take as ``**options: Unpack[TuneOptions]`` and pass on."""
+
+    optimizer: str
+    seed: int
+    generations: int | None
+    evaluations: int | None
+    n_parents: int | None
+    n_offspring: int | None
+    popsize: int | None
 
 
 def optimizer_settings(
