@@ -7,11 +7,14 @@ stdout holding just the JSON object.
 
 from __future__ import annotations
 
-from typing import NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import typer
 from rich.console import Console
 from rich.table import Table
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
 
 __all__ = [
     "console",
@@ -22,6 +25,7 @@ __all__ = [
     "print_evaluation",
     "print_schedule",
     "print_stability",
+    "progress_bar",
 ]
 
 console = Console()
@@ -32,6 +36,21 @@ def fail(message: str, code: int = 2) -> NoReturn:
     """Print ``error: message`` on stderr (one line, never wrapped) and exit with ``code``."""
     err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
+
+
+def progress_bar(label: str, detail: str, **settings: Any) -> Progress:
+    """The commands' progress display on stderr: ``label``, the bar, ``detail`` (rich
+    column templates such as ``"{task.description}"``) and the time elapsed."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(
+        TextColumn(label),
+        BarColumn(),
+        TextColumn(detail),
+        TimeElapsedColumn(),
+        console=err_console,
+        **settings,
+    )
 
 
 def fmt(v, scale=1.0, digits=4) -> str:

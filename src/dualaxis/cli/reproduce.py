@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from .output import err_console, fail
+from .output import err_console, fail, progress_bar
 
 __all__ = ["reproduce"]
 
@@ -22,7 +22,7 @@ def reproduce(
     seed: Annotated[int, typer.Option(help="Master seed of every tuning run.")] = 0,
 ) -> None:
     """Reproduce the paper's Cases 1-4: report.md, report.html, figures, tables, summary.json."""
-    from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+    from rich.progress import TaskID
 
     from ..experiments import Settings
     from ..experiments import reproduce as run_reproduction
@@ -32,12 +32,8 @@ def reproduce(
     try:
         check_output_dir(out, "summary.json")
         settings = (Settings.quick if quick else Settings.full)(workers=workers, seed=seed)
-        with Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed:.0f}/{task.total:.0f}"),
-            TimeElapsedColumn(),
-            console=err_console,
+        with progress_bar(
+            "{task.description}", "{task.completed:.0f}/{task.total:.0f}"
         ) as progress:
             tasks: dict[str, TaskID] = {}
 

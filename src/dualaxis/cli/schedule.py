@@ -9,8 +9,19 @@ import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps
-from .options import JsonOpt, SpecOvershoot, SpecRise, SpecSettle, SpecSSE, make_fitness
-from .output import err_console, fail, print_schedule
+from .options import (
+    JsonOpt,
+    OffspringOpt,
+    ParentsOpt,
+    PopsizeOpt,
+    SpecOvershoot,
+    SpecRise,
+    SpecSettle,
+    SpecSSE,
+    make_fitness,
+    tune_options,
+)
+from .output import err_console, fail, print_schedule, progress_bar
 
 __all__ = ["schedule"]
 
@@ -28,11 +39,9 @@ def schedule(
     evaluations: Annotated[
         int | None, typer.Option(help="Maximum evaluations per angle (default: 17,500 for cmaes).")
     ] = None,
-    parents: Annotated[int | None, typer.Option(help="EP parents ω_p (paper: 100).")] = None,
-    offspring: Annotated[
-        int | None, typer.Option(help="EP offspring per parent l (paper: 7).")
-    ] = None,
-    popsize: Annotated[int | None, typer.Option(help="CMA-ES population size.")] = None,
+    parents: ParentsOpt = None,
+    offspring: OffspringOpt = None,
+    popsize: PopsizeOpt = None,
     workers: Annotated[int, typer.Option(help="Worker processes (one angle each at a time).")] = 2,
     paper_fitness: Annotated[
         bool, typer.Option("--paper-fitness", help="Eqs. 21-23 as printed.")
@@ -51,8 +60,6 @@ def schedule(
     json_out: JsonOpt = False,
 ) -> None:
     """Tune every angle and write the gain schedule (the paper's Table 1)."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
     from ..io.atomic import check_output_dir
     from ..io.runs import write_schedule_run
     from ..tuning import parse_angles, tune_schedule
@@ -60,13 +67,7 @@ def schedule(
     try:
         check_output_dir(out, "schedule.json")
         grid = parse_angles(angles)
-        with Progress(
-            TextColumn("[bold]schedule"),
-            BarColumn(),
-            TextColumn("{task.description}"),
-            TimeElapsedColumn(),
-            console=err_console,
-        ) as progress:
+        with progress_bar("[bold]schedule", "{task.description}") as progress:
             task = progress.add_task(f"0/{grid.size} angles", total=grid.size)
 
             def cb(angle, res):
@@ -79,13 +80,6 @@ def schedule(
             sched, results = tune_schedule(
                 grid.tolist(),
                 compensator=compensator,
-                optimizer=optimizer,
-                seed=seed,
-                generations=generations,
-                evaluations=evaluations,
-                n_parents=parents,
-                n_offspring=offspring,
-                popsize=popsize,
                 form=form,
                 fitness=make_fitness(
                     paper_fitness,
@@ -96,6 +90,9 @@ def schedule(
                 ),
                 workers=workers,
                 progress=cb,
+                **tune_options(
+                    optimizer, seed, generations, evaluations, parents, offspring, popsize
+                ),
             )
         write_schedule_run(out, sched, results)
     except DesignError as exc:

@@ -10,8 +10,19 @@ import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps
-from .options import JsonOpt, SpecOvershoot, SpecRise, SpecSettle, SpecSSE, make_fitness
-from .output import err_console, fail, print_comparison
+from .options import (
+    JsonOpt,
+    OffspringOpt,
+    ParentsOpt,
+    PopsizeOpt,
+    SpecOvershoot,
+    SpecRise,
+    SpecSettle,
+    SpecSSE,
+    make_fitness,
+    tune_options,
+)
+from .output import err_console, fail, print_comparison, progress_bar
 
 __all__ = ["tune"]
 
@@ -107,11 +118,9 @@ def tune(
             help="Maximum evaluated candidates (default: 17,500 for cmaes, the paper's EP budget)."
         ),
     ] = None,
-    parents: Annotated[int | None, typer.Option(help="EP parents ω_p (paper: 100).")] = None,
-    offspring: Annotated[
-        int | None, typer.Option(help="EP offspring per parent l (paper: 7).")
-    ] = None,
-    popsize: Annotated[int | None, typer.Option(help="CMA-ES population size.")] = None,
+    parents: ParentsOpt = None,
+    offspring: OffspringOpt = None,
+    popsize: PopsizeOpt = None,
     baseline: Annotated[
         bool,
         typer.Option(
@@ -143,8 +152,6 @@ def tune(
     json_out: JsonOpt = False,
 ) -> None:
     """Tune PID gains (and compensator parameters) on a step along the line at θ."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
     from ..io.atomic import check_output_dir
     from ..io.runs import write_tune_run
     from ..pipeline import tune_with_baseline
@@ -173,13 +180,8 @@ def tune(
             raise DesignError(
                 "--baseline compares with the uncompensated design: choose --compensator pid or neural"
             )
-        with Progress(
-            TextColumn("[bold]{task.fields[name]}"),
-            BarColumn(),
-            TextColumn("{task.description}"),
-            TimeElapsedColumn(),
-            console=err_console,
-            transient=False,
+        with progress_bar(
+            "[bold]{task.fields[name]}", "{task.description}", transient=False
         ) as progress:
             by_evals = evaluations is not None or (optimizer == "cmaes" and generations is None)
             total = (evaluations or CMAES_EVALUATIONS) if by_evals else (generations or 25)
@@ -193,15 +195,11 @@ def tune(
             result = tune_with_baseline(
                 problem,
                 baseline=baseline,
-                optimizer=optimizer,
-                seed=seed,
-                generations=generations,
-                evaluations=evaluations,
-                n_parents=parents,
-                n_offspring=offspring,
-                popsize=popsize,
                 platform=platform,
                 callbacks=callbacks,
+                **tune_options(
+                    optimizer, seed, generations, evaluations, parents, offspring, popsize
+                ),
             )
         written = write_tune_run(out, result.runs)
     except DesignError as exc:
