@@ -57,7 +57,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .contour import Path
 from .errors import DesignError
 from .scenarios import TrajectoryScenario
 
@@ -290,12 +289,11 @@ def polishing_scenario(
         slope = -geometry.radius * np.cos(2.0 * angle(t)) * 1e-3  # dX/dphi, m/rad
         return np.arctan2(direction * slope, direction * np.ones_like(slope))
 
-    return TrajectoryScenario(
-        px=lambda t: angle(t) - a0,
-        py=lambda t: x_command(angle(t), geometry) * 1e-3 - x0,
-        theta=tangent,
-        duration=t_move + dwell,
-        path=Path.from_curve(curve, 0.0, 1.0),
+    return TrajectoryScenario.along_curve(
+        curve,
+        t_move,
+        dwell,
+        tangent,
         name="polishing",
         settings={
             "start_deg": start_deg,

@@ -145,6 +145,34 @@ class TrajectoryScenario:
         if self.duration <= 0:
             raise DesignError(f"scenario.duration must be positive, got {self.duration!r}")
 
+    @classmethod
+    def along_curve(
+        cls,
+        curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+        move_time: float,
+        dwell: float,
+        theta: Callable[[np.ndarray], np.ndarray] | None = None,
+        *,
+        name: str = "trajectory",
+        settings: dict | None = None,
+    ) -> TrajectoryScenario:
+        """The point ``curve(s) -> (x, y)`` with ``s`` running linearly from 0 to 1 in
+        ``move_time`` s, then at rest at ``curve(1)`` for ``dwell`` s; the path (for the
+        true contour error) is the curve itself."""
+
+        def s(t):
+            return np.clip(np.asarray(t, float) / move_time, 0.0, 1.0)
+
+        return cls(
+            px=lambda t: curve(s(t))[0],
+            py=lambda t: curve(s(t))[1],
+            theta=theta,
+            duration=move_time + dwell,
+            path=Path.from_curve(curve, 0.0, 1.0),
+            name=name,
+            settings=dict(settings or {}),
+        )
+
     def sample(self, sample_time: float) -> Reference:
         t = time_grid(self.duration, sample_time)
         x = np.broadcast_to(np.asarray(self.px(t), dtype=float), t.shape).copy()

@@ -232,12 +232,11 @@ def arc_scenario(
     def curve(s):
         return point(t0 + (t1 - t0) * np.asarray(s, float))
 
-    return TrajectoryScenario(
-        px=lambda t: point(tangent(t))[0],
-        py=lambda t: point(tangent(t))[1],
-        theta=tangent,
-        duration=t_move + dwell,
-        path=Path.from_curve(curve, 0.0, 1.0),
+    return TrajectoryScenario.along_curve(
+        curve,
+        t_move,
+        dwell,
+        tangent,
         name="arc",
         settings={
             "radius": radius,
