@@ -18,6 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from .compensators import Compensator, NoCompensator
+from .compensators.base import parameter_rows
 from .controllers import PIDStructure, check_gains
 from .errors import DesignError
 from .plants import DiscretePlant, Plant, discretize
@@ -73,9 +74,7 @@ class DualAxisSystem:
 
     def check_params(self, params: np.ndarray) -> np.ndarray:
         """Validate a parameter vector or population; returns a ``(B, P)`` float array."""
-        p = np.asarray(params, dtype=float)
-        if p.ndim == 1:
-            p = p[None, :]
+        p = parameter_rows(params)
         if p.ndim != 2 or p.shape[1] != self.n_params:
             raise DesignError(
                 f"parameters must have {self.n_params} columns ({', '.join(self.param_names)}), "

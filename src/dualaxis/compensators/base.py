@@ -34,13 +34,20 @@ from ..errors import DesignError
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from ..stability.coupling import LoopContext
 
-__all__ = ["Compensator", "CompiledStage", "DerivativeState", "check_filter"]
+__all__ = ["Compensator", "CompiledStage", "DerivativeState", "check_filter", "parameter_rows"]
 
 
 def check_filter(n: Any, what: str = "compensator derivative filter N") -> None:
     """Refuse a derivative-filter bandwidth that is not positive (rad/s) or ``inf``."""
     if isinstance(n, bool) or not isinstance(n, int | float) or math.isnan(n) or n <= 0:
         raise DesignError(f"{what} must be positive (rad/s) or inf, got {n!r}")
+
+
+def parameter_rows(params: Any) -> np.ndarray:
+    """``params`` as a float array of candidate rows: a vector is one candidate (``(1, P)``);
+    other shapes are returned as they are, for the caller to check."""
+    p = np.asarray(params, dtype=float)
+    return p[None, :] if p.ndim == 1 else p
 
 
 class DerivativeState:
@@ -124,9 +131,7 @@ class Compensator:
 
     def check_params(self, params: Any, what: str = "compensator parameters") -> np.ndarray:
         """Validate and return a ``(B, P)`` float array."""
-        p = np.asarray(params, dtype=float)
-        if p.ndim == 1:
-            p = p[None, :]
+        p = parameter_rows(params)
         if p.ndim != 2 or p.shape[1] != self.n_params:
             raise DesignError(
                 f"{what}: a {self.kind!r} compensator takes {self.n_params} parameters "
