@@ -10,18 +10,8 @@ import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps
-from .options import (
-    JsonOpt,
-    OffspringOpt,
-    ParentsOpt,
-    PopsizeOpt,
-    SpecOvershoot,
-    SpecRise,
-    SpecSettle,
-    SpecSSE,
-    make_fitness,
-    tune_options,
-)
+from .optimizer_options import OffspringOpt, ParentsOpt, PopsizeOpt, tune_options
+from .options import JsonOpt, SpecOvershoot, SpecRise, SpecSettle, SpecSSE, make_fitness
 from .output import err_console, fail, print_comparison, progress_bar
 
 __all__ = ["tune"]
