@@ -21,6 +21,7 @@ from ..fitness import Fitness
 from ..io.jsonio import to_jsonable
 from ..metrics import contour_stats
 from ..scenarios import TrajectoryScenario
+from ..seeds import spawn_seeds
 from .paper import TABLE1_ANGLES
 
 if TYPE_CHECKING:
@@ -450,5 +451,5 @@ def tune_with_progress(
 
 def seeds_for(seed: int, names: Sequence[str]) -> dict[str, int]:
     """Independent, repeatable seeds for named sub-runs of one master seed."""
-    kids = np.random.SeedSequence(seed).spawn(len(names))
-    return {n: int(k.generate_state(1)[0] % (2**31)) for n, k in zip(names, kids, strict=True)}
+    seeds = spawn_seeds(seed, len(names), modulus=2**31)
+    return dict(zip(names, seeds, strict=True))

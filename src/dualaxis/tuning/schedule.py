@@ -19,6 +19,7 @@ from ..errors import DesignError
 from ..fitness import Fitness
 from ..io.atomic import atomic_write_text
 from ..io.jsonio import dumps, finite_or_none
+from ..seeds import spawn_seeds
 from .problem import TuningProblem
 from .result import package_versions
 from .tune import TuneOptions, optimizer_settings, tune
@@ -229,7 +230,7 @@ def tune_schedule(
 
     ``**options`` are the optimiser, budget and seed of every angle's :func:`tune`
     (:class:`TuneOptions`). Each angle gets its own seed from
-    ``numpy.random.SeedSequence(seed).spawn``, so the schedule is repeatable whatever the
+    ``numpy.random.SeedSequence(seed).spawn`` (:func:`dualaxis.seeds.spawn_seeds`), so the schedule is repeatable whatever the
     number of workers. ``progress(angle_deg, result)`` is called as each angle finishes
     (in completion order).
     """
@@ -244,7 +245,7 @@ def tune_schedule(
             raise DesignError(f"{name} must be a positive integer, got {v!r}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise DesignError(f"workers must be a positive integer, got {workers!r}")
-    seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(angles.size)]
+    seeds = spawn_seeds(seed, angles.size)
     problem = {
         "compensator": compensator,
         "platform": platform,
