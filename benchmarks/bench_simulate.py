@@ -140,11 +140,11 @@ FIRST_CALL = """
     import numpy as np
     from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator
-    from dualaxis.plants import PRESETS
+    from dualaxis.platforms import PRESETS
     from dualaxis.scenarios import StepScenario
     from dualaxis.system import DualAxisSystem
     t1 = time.perf_counter()
-    system = DualAxisSystem(*PRESETS["paper-xy"], compensator=NeuralCompensator())
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], compensator=NeuralCompensator())
     p = np.r_[78.96, 2522.4, 1.04, 50.79, 1622.5, 0.674, np.full(10, 0.1)]
     kernel.metrics_compiled(system, p, StepScenario(15.0, 0.01, 0.01))
     t2 = time.perf_counter()
@@ -158,7 +158,7 @@ MEMORY = """
     import numpy as np
     from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator
-    from dualaxis.plants import PRESETS
+    from dualaxis.platforms import PRESETS
     from dualaxis.scenarios import StepScenario
     from dualaxis.system import DualAxisSystem
 
@@ -166,7 +166,7 @@ MEMORY = """
         with open("/proc/self/status") as f:
             return next(int(line.split()[1]) for line in f if line.startswith(key))
 
-    system = DualAxisSystem(*PRESETS["paper-xy"], compensator=NeuralCompensator())
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], compensator=NeuralCompensator())
     rng = np.random.default_rng(0)
     gains = np.r_[78.96, 2522.4, 1.04, 50.79, 1622.5, 0.674] * rng.uniform(0.8, 1.2, ({b}, 6))
     p = np.hstack([gains, rng.normal(0, 0.5, ({b}, 10))])
@@ -194,13 +194,13 @@ def main() -> None:
 
     from dualaxis import simulation as kernel
     from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
-    from dualaxis.plants import PRESETS
+    from dualaxis.platforms import PRESETS
     from dualaxis.scenarios import StepScenario
     from dualaxis.simulation import simulate_reference as simulate
     from dualaxis.system import DualAxisSystem
 
     load0 = os.getloadavg()
-    system = DualAxisSystem(*PRESETS["paper-xy"], compensator=NeuralCompensator())
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], compensator=NeuralCompensator())
     params = population(system, B)
     scenario = StepScenario(ANGLE, AMPLITUDE, DURATION)
     ref = scenario.sample(system.sample_time)
@@ -267,6 +267,31 @@ def main() -> None:
             f"  {name:12s} {ns1:6.1f} ns ({r1:6.1f} M/s)   {nsn / threads:6.1f} ns ({rn:6.1f} M/s)"
         )
     print(f"  thread scaling (neural): {rows[2][4] / rows[2][2]:.2f} x on {threads} threads")
+
+    # Every drive stage on (the realistic paper-xy's, plus slew limit and noise), beside
+    # the ideal loop in the same run.
+    import dataclasses
+
+    from dualaxis.drive import Drive
+
+    dr = Drive(dac_bits=16, delay=1, encoder_resolution=1e-6, slew_rate=1e5, noise_std=1e-7)
+    limited = dataclasses.replace(system.controller_x, output_limit=10.0, derivative_filter=628.0)
+    real = dataclasses.replace(
+        system.with_compensator(NeuralCompensator()),
+        controller_x=limited,
+        controller_y=limited,
+        drive_x=dr,
+        drive_y=dataclasses.replace(dr, noise_seed=1),
+    )
+    ideal = system.with_compensator(NeuralCompensator())
+    p = population(real, B)
+    kernel.metrics_compiled(real, p[:2], scenario)
+    t_real = best_time(lambda: kernel.metrics_compiled(real, p, scenario), reps)
+    t_ideal = best_time(lambda: kernel.metrics_compiled(ideal, p, scenario), reps)
+    print(
+        f"  neural, every drive stage on (limit, DAC, slew, delay, encoder, noise): "
+        f"{steps / t_real / 1e6:.1f} M/s vs {steps / t_ideal / 1e6:.1f} M/s ideal, same run"
+    )
     tiny = StepScenario(ANGLE, AMPLITUDE, 0.01)  # 10 steps
     t_call = best_time(lambda: kernel.metrics_compiled(system, params[:1], tiny), 20)
     t_pack = best_time(lambda: kernel.kernel._pack(system, params[:1], tiny), 20)

@@ -15,9 +15,9 @@ import numpy as np
 
 from .errors import DesignError
 from .io.design import Design
-from .metrics import Metrics, contour_stats, response_metrics
+from .metrics import Metrics, contour_stats, drive_effort, response_metrics
 from .scenarios import StepScenario
-from .simulation import SimulationResult, simulate, simulate_metrics
+from .simulation import SimulationResult, simulate
 from .stability import Certificate, certify, nominal_stable
 
 __all__ = ["Evaluation", "certify_design", "evaluate", "scenario_angles"]
@@ -45,20 +45,24 @@ class Evaluation:
     Attributes
     ----------
     design : the evaluated design
+    simulation : its time series (one candidate)
     metrics : step and Eq. 1 contour metrics (one candidate)
     certificate : the stability certificate over the scenario's angles
     true_contour_error : ``{"max", "rms", "iae"}`` of the nearest-point distance to the
         path (m, m, m s), for a trajectory with a path; else ``None``
-    simulation : the time series (one candidate) where they were needed (a trajectory
-        with a path); ``None`` for a step, whose metrics the compiled kernel computes in
-        one pass without storing them (``dualaxis.simulate`` gives them)
     """
 
     design: Design
+    simulation: SimulationResult
     metrics: Metrics
     certificate: Certificate
     true_contour_error: dict[str, float] | None = None
-    simulation: SimulationResult | None = None
+
+    def effort(self) -> dict:
+        """Peak and RMS command (V), time saturated (s), peak velocity (m/s) and
+        acceleration (m/s^2) per axis (:func:`~dualaxis.metrics.drive_effort`)."""
+        limits = self.design.system.command_limits()
+        return _effort_dict(drive_effort(self.simulation, limits))
 
     def to_dict(self) -> dict:
         """JSON-ready: platform, sample time, scenario, metrics, stability (and the true
@@ -73,11 +77,51 @@ class Evaluation:
             "sample_time": system.sample_time,
             "scenario": self.design.scenario.as_dict(),
             **self.metrics.to_dict(0),
-            "stability": self.certificate.to_dict(0),
+            "stability": {**self.certificate.to_dict(0), "scope": certificate_scope(self)},
+            "effort": self.effort(),
+            "conditions": system.conditions(),
         }
         if self.true_contour_error is not None:
             out["true_contour_error"] = dict(self.true_contour_error)
         return out
+
+
+def _effort_dict(effort: dict) -> dict:
+    return {axis: {k: float(v[0]) for k, v in vals.items()} for axis, vals in effort.items()}
+
+
+def certificate_scope(ev: Evaluation) -> str:
+    """What the small-gain certificate covers for this run, in one sentence.
+
+    The certificate is about the *linear* loop (plants, PIDs, the compensator's gain
+    bound); a saturated command, DAC and encoder quantisation, a computation delay and
+    noise are outside it. The sentence says which of those acted in this run and for how
+    long the command was saturated."""
+    system = ev.design.system
+    eff = ev.effort()
+    outside = []
+    sat = {a: eff[a]["saturated_time"] for a in ("x", "y") if eff[a]["saturated_time"] > 0}
+    if sat:
+        outside.append(
+            "command saturated " + ", ".join(f"{a.upper()} {t:.4g} s" for a, t in sat.items())
+        )
+    for axis, drive in (("X", system.drive_x), ("Y", system.drive_y)):
+        parts = [
+            name
+            for name, on in (
+                ("DAC quantisation", drive.dac_bits is not None),
+                ("slew limit", drive.slew_rate is not None),
+                ("one-sample delay", drive.delay > 0),
+                ("encoder quantisation", drive.encoder_resolution is not None),
+                ("measurement noise", drive.noise_std > 0),
+            )
+            if on
+        ]
+        if parts:
+            outside.append(f"{axis}: {', '.join(parts)}")
+    if not outside:
+        return "covers this run: the loop stayed linear (no saturation, ideal drives)"
+    return "linear loop only; outside it in this run: " + "; ".join(outside)
 
 
 def _require_nominal(design: Design, certificate: Certificate) -> None:
@@ -127,36 +171,29 @@ def _diverged(design: Design, certificate: Certificate) -> DesignError:
 
 
 def evaluate(design: Design) -> Evaluation:
-    """Simulate ``design`` on its scenario (the compiled kernel where the compensator has
-    one, see :func:`dualaxis.simulation.simulate`), measure it and certify it.
+    """Simulate ``design`` on its scenario (the compiled kernel wherever the compensator
+    has a compiled update, else the numpy reference: :func:`dualaxis.simulation.simulate`,
+    equal to rounding), measure it and certify it.
 
-    A step is measured in one pass without storing its time series (memory independent of
-    the duration); a trajectory with a path is simulated in full for its true contour
-    error. Raises :class:`DesignError` if a nominal axis loop is unstable or the
-    simulation diverges.
+    Raises :class:`DesignError` if a nominal axis loop is unstable or the simulation
+    diverges.
     """
     system = design.system
     certificate = certify_design(design)
     _require_nominal(design, certificate)
-    sc = design.scenario
-    path = getattr(sc, "path", None)
-    result = None
-    true_error = None
     with np.errstate(all="ignore"):
-        if isinstance(sc, StepScenario):
-            metrics = simulate_metrics(system, design.params_2d, sc)
-        else:
-            result = simulate(system, design.params_2d, sc)
-            if not (np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.y))):
-                raise _diverged(design, certificate)
-            targets = (float(result.reference.x[-1]), float(result.reference.y[-1]))
-            metrics = response_metrics(result, targets)
-            if path is not None:
-                dist = path.distance(result.x[0], result.y[0])
-                stats = contour_stats(result.t, dist)  # the Eq. 1 statistics' definitions
-                true_error = {k: float(stats[k]) for k in ("max", "rms", "iae")}
-    finite = [metrics.contour[k][0] for k in ("max", "rms", "iae")]
-    finite += [metrics.x.steady_state_error[0], metrics.y.steady_state_error[0]]
-    if not np.all(np.isfinite(finite)):
+        result = simulate(system, design.params_2d, design.scenario)
+    if not np.all(np.isfinite(result.x)) or not np.all(np.isfinite(result.y)):
         raise _diverged(design, certificate)
-    return Evaluation(design, metrics, certificate, true_error, result)
+    if isinstance(design.scenario, StepScenario):
+        targets = design.scenario.targets
+    else:
+        targets = (float(result.reference.x[-1]), float(result.reference.y[-1]))
+    true_error = None
+    path = getattr(design.scenario, "path", None)
+    if path is not None:
+        dist = path.distance(result.x[0], result.y[0])
+        stats = contour_stats(result.t, dist)  # same definitions as the Eq. 1 statistics
+        true_error = {k: float(stats[k]) for k in ("max", "rms", "iae")}
+    metrics = response_metrics(result, targets)
+    return Evaluation(design, result, metrics, certificate, true_error)

@@ -12,13 +12,15 @@ which is the paper's individual ``k_i = [k_PID, k_NN]`` (Section 3.2).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
 
 from .compensators import Compensator, NoCompensator
+from .compensators.base import parameter_rows
 from .controllers import PIDStructure, check_gains
+from .drive import Drive
 from .errors import DesignError
 from .plants import DiscretePlant, Plant, discretize
 
@@ -41,6 +43,9 @@ class DualAxisSystem:
         Fixed PID structure per axis.
     compensator
         Structure of the compensator ``C_c``.
+    drive_x, drive_y
+        Actuator and sensor of each axis (DAC, slew limit, delay, encoder, noise); ideal
+        by default.
     """
 
     plant_x: Plant
@@ -49,6 +54,8 @@ class DualAxisSystem:
     controller_x: PIDStructure = field(default_factory=PIDStructure)
     controller_y: PIDStructure = field(default_factory=PIDStructure)
     compensator: Compensator = field(default_factory=NoCompensator)
+    drive_x: Drive = field(default_factory=Drive)
+    drive_y: Drive = field(default_factory=Drive)
 
     def __post_init__(self) -> None:
         h = self.sample_time
@@ -73,9 +80,7 @@ class DualAxisSystem:
 
     def check_params(self, params: np.ndarray) -> np.ndarray:
         """Validate a parameter vector or population; returns a ``(B, P)`` float array."""
-        p = np.asarray(params, dtype=float)
-        if p.ndim == 1:
-            p = p[None, :]
+        p = parameter_rows(params)
         if p.ndim != 2 or p.shape[1] != self.n_params:
             raise DesignError(
                 f"parameters must have {self.n_params} columns ({', '.join(self.param_names)}), "
@@ -92,11 +97,41 @@ class DualAxisSystem:
         return p[:, 0:3], p[:, 3:6], p[:, 6:]
 
     def with_compensator(self, compensator: Compensator) -> DualAxisSystem:
-        return DualAxisSystem(
-            self.plant_x,
-            self.plant_y,
-            self.sample_time,
-            self.controller_x,
-            self.controller_y,
-            compensator,
-        )
+        """The same loop with another compensator structure."""
+        return replace(self, compensator=compensator)
+
+    def command_limits(self) -> tuple[float, float]:
+        """The largest command each drive can apply, V: the PID output limit, or the DAC's
+        top code if lower (``inf``: unlimited)."""
+        out = []
+        for ctrl, drive in ((self.controller_x, self.drive_x), (self.controller_y, self.drive_y)):
+            lim = math.inf if ctrl.output_limit is None else float(ctrl.output_limit)
+            out.append(min(lim, drive.dac_limits()[1]))
+        return out[0], out[1]
+
+    def conditions(self) -> dict:
+        """What a reported number of this loop is conditioned on (JSON-ready)."""
+        lx, ly = self.command_limits()
+        return {
+            "sample_time_s": self.sample_time,
+            "units": {"x": self.plant_x.unit, "y": self.plant_y.unit, "command": "V"},
+            "command_limit_V": {
+                "x": lx if math.isfinite(lx) else None,
+                "y": ly if math.isfinite(ly) else None,
+            },
+            # None: an ideal (unfiltered) derivative.
+            "derivative_filter_rad_s": {
+                a: n if math.isfinite(n) else None
+                for a, n in (
+                    ("x", self.controller_x.derivative_filter),
+                    ("y", self.controller_y.derivative_filter),
+                )
+            },
+            "drive": {"x": self.drive_x.as_dict(), "y": self.drive_y.as_dict()},
+            "friction": None,
+        }
+
+    @property
+    def ideal_drives(self) -> bool:
+        """Whether both drives are ideal (no DAC, slew limit, delay, encoder or noise)."""
+        return self.drive_x.ideal and self.drive_y.ideal

@@ -39,13 +39,11 @@ def _load(design):
 
 def _workload(d) -> Any:
     """Refuse a scenario whose simulation cannot fit; returns its estimate."""
-    from ..scenarios import StepScenario
     from ..workload import Workload, check
 
     samples = d.scenario.duration / d.system.sample_time + 1
-    series = 0.0 if isinstance(d.scenario, StepScenario) else 1.0
     return check(
-        Workload(samples=samples, series=series, what="the scenario"),
+        Workload(samples=samples, series=1.0, what="the scenario"),
         "use a longer sample_time or a shorter scenario",
     )
 

@@ -17,6 +17,7 @@ __all__ = [
     "CertificateOpt",
     "DesignArg",
     "JsonOpt",
+    "PlatformOpt",
     "SpecOvershoot",
     "SpecRise",
     "SpecSSE",
@@ -48,6 +49,13 @@ SpecSSE = Annotated[
     typer.Option(
         "--spec-steady-state-error",
         help="Specification: 'zero' steady-state error, fraction of the step.",
+    ),
+]
+PlatformOpt = Annotated[
+    str,
+    typer.Option(
+        help="Platform preset without a design file: paper-xy (realistic, SI, +-10 V drive) | "
+        "paper-xy-ideal (the paper as printed) | watch-polisher-ideal | watch-polisher."
     ),
 ]
 CertificateOpt = Annotated[

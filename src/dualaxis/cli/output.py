@@ -14,12 +14,15 @@ is shown as typed, never interpreted.
 from __future__ import annotations
 
 import math
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import typer
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
 
 __all__ = [
     "console",
@@ -34,7 +37,7 @@ __all__ = [
     "print_schedule",
     "print_stability",
     "print_verdict",
-    "progress_columns",
+    "progress_bar",
     "si",
 ]
 
@@ -120,19 +123,20 @@ def si(v: Any, unit: str = "m", digits: int = 4) -> str:
     return f"{fmt(x, digits=digits)} {unit}"  # below a nano-unit: rounding noise, plainly
 
 
-def progress_columns(label_field: str | None = None) -> list:
-    """Columns of a progress bar whose texts (names, paths, numbers) print literally."""
-    from rich.progress import BarColumn, TextColumn, TimeElapsedColumn
+def progress_bar(label: str, detail: str, **settings: Any) -> Progress:
+    """The commands' progress display on stderr: ``label``, the bar, ``detail`` (column
+    templates such as ``"{task.description}"``) and the time elapsed. Both texts are
+    printed literally (``markup=False``): a task named after a file shows as typed."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    cols: list = []
-    if label_field is not None:
-        cols.append(TextColumn(label_field, markup=False, style="bold"))
-    cols += [
+    return Progress(
+        TextColumn(label, markup=False, style="bold"),
         BarColumn(),
-        TextColumn("{task.description}", markup=False),
+        TextColumn(detail, markup=False),
         TimeElapsedColumn(),
-    ]
-    return cols
+        console=err_console,
+        **settings,
+    )
 
 
 # --------------------------------------------------------------------------- tables

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from ..errors import DesignError
-from .output import err_console, fail, literal
+from .output import err_console, fail, literal, progress_bar
 
 __all__ = ["reproduce"]
 
@@ -21,7 +21,7 @@ def reproduce(
     seed: Annotated[int, typer.Option(help="Master seed of every tuning run.")] = 0,
 ) -> None:
     """Reproduce the paper's Cases 1-4: report.md, report.html, figures, tables, summary.json."""
-    from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+    from rich.progress import TaskID
 
     from ..experiments import Settings
     from ..experiments import reproduce as run_reproduction
@@ -33,12 +33,8 @@ def reproduce(
         out_path = output_dir(out)
         check_output_dir(out_path, "reproduce")
         settings = (Settings.quick if quick else Settings.full)(workers=workers, seed=seed)
-        with Progress(
-            TextColumn("{task.description}", markup=False),
-            BarColumn(),
-            TextColumn("{task.completed:.0f}/{task.total:.0f}", markup=False),
-            TimeElapsedColumn(),
-            console=err_console,
+        with progress_bar(
+            "{task.description}", "{task.completed:.0f}/{task.total:.0f}"
         ) as progress:
             tasks: dict[str, TaskID] = {}
 

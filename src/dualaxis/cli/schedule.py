@@ -8,10 +8,12 @@ import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps
+from .optimizer_options import OffspringOpt, ParentsOpt, PopsizeOpt, tune_options
 from .options import (
     DEFAULT_COMPENSATOR,
     CertificateOpt,
     JsonOpt,
+    PlatformOpt,
     SpecOvershoot,
     SpecRise,
     SpecSettle,
@@ -21,7 +23,7 @@ from .options import (
     output_dir,
     tune_workload,
 )
-from .output import err_console, fail, literal, print_schedule, progress_columns
+from .output import err_console, fail, literal, print_schedule, progress_bar
 
 __all__ = ["schedule"]
 
@@ -41,11 +43,9 @@ def schedule(
     evaluations: Annotated[
         int | None, typer.Option(help="Maximum evaluations per angle (default: 17,500 for cmaes).")
     ] = None,
-    parents: Annotated[int | None, typer.Option(help="EP parents ω_p (paper: 100).")] = None,
-    offspring: Annotated[
-        int | None, typer.Option(help="EP offspring per parent l (paper: 7).")
-    ] = None,
-    popsize: Annotated[int | None, typer.Option(help="CMA-ES population size.")] = None,
+    parents: ParentsOpt = None,
+    offspring: OffspringOpt = None,
+    popsize: PopsizeOpt = None,
     workers: Annotated[int, typer.Option(help="Worker processes (one angle each at a time).")] = 2,
     paper_fitness: Annotated[
         bool, typer.Option("--paper-fitness", help="Eqs. 21-23 as printed.")
@@ -56,7 +56,10 @@ def schedule(
     spec_overshoot: SpecOvershoot = 5.0,
     spec_steady_state_error: SpecSSE = 1e-3,
     form: Annotated[str, typer.Option(help="PID form: parallel | pi-d | i-pd.")] = "parallel",
-    sample_time: Annotated[float, typer.Option(help="Controller sample time, s.")] = 1e-3,
+    sample_time: Annotated[
+        float | None, typer.Option(help="Controller sample time, s (default: the platform's).")
+    ] = None,
+    platform: PlatformOpt = "paper-xy",
     out: Annotated[
         str,
         typer.Option(
@@ -67,10 +70,9 @@ def schedule(
 ) -> None:
     """Tune every angle in worker processes and write the gain schedule (the paper's
     Table 1)."""
-    from rich.progress import Progress
-
     from ..io.atomic import check_output_dir
     from ..io.runs import write_schedule_run
+    from ..platforms import get_platform
     from ..tuning import parse_angles, tune_schedule
     from ..workload import check, describe
 
@@ -80,7 +82,8 @@ def schedule(
         grid = parse_angles(angles)
         if isinstance(workers, bool) or workers < 1:
             raise DesignError(f"workers must be a positive integer, got {workers!r}")
-        check_sampling(3.0, sample_time)
+        h = get_platform(platform).sample_time if sample_time is None else sample_time
+        check_sampling(3.0, h)
         fitness = make_fitness(
             paper_fitness,
             spec_rise_time,
@@ -95,7 +98,7 @@ def schedule(
         parallel = min(workers, grid.size)
         work = check(
             tune_workload(
-                samples=3.0 / sample_time + 1,
+                samples=3.0 / h + 1,
                 optimizer=optimizer,
                 dim=dim,
                 generations=generations,
@@ -111,7 +114,7 @@ def schedule(
         )
         if work.seconds > 60:
             err_console.print(f"estimated work: {describe(work)}", soft_wrap=True)
-        with Progress(*progress_columns("schedule"), console=err_console) as progress:
+        with progress_bar("schedule", "{task.description}") as progress:
             task = progress.add_task(f"0/{grid.size} angles", total=grid.size)
 
             def cb(angle, res):
@@ -124,18 +127,15 @@ def schedule(
             sched, results = tune_schedule(
                 grid.tolist(),
                 compensator=compensator,
-                optimizer=optimizer,
-                seed=seed,
-                generations=generations,
-                evaluations=evaluations,
-                n_parents=parents,
-                n_offspring=offspring,
-                popsize=popsize,
+                platform=platform,
                 form=form,
-                sample_time=sample_time,
+                sample_time=h,
                 fitness=fitness,
                 workers=workers,
                 progress=cb,
+                **tune_options(
+                    optimizer, seed, generations, evaluations, parents, offspring, popsize
+                ),
             )
         write_schedule_run(out_path, sched, results)
     except DesignError as exc:

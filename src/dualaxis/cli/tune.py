@@ -10,10 +10,12 @@ import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps
+from .optimizer_options import OffspringOpt, ParentsOpt, PopsizeOpt, tune_options
 from .options import (
     DEFAULT_COMPENSATOR,
     CertificateOpt,
     JsonOpt,
+    PlatformOpt,
     SpecOvershoot,
     SpecRise,
     SpecSettle,
@@ -24,7 +26,7 @@ from .options import (
     output_dir,
     tune_workload,
 )
-from .output import err_console, fail, literal, print_comparison, print_verdict, progress_columns
+from .output import err_console, fail, literal, print_comparison, print_verdict, progress_bar
 
 __all__ = ["tune"]
 
@@ -38,25 +40,29 @@ OptDesign = Annotated[
 ]
 
 
-def _tuning_problem(design: Path | None, angle, compensator, form, fitness, sample_time):
+def _tuning_problem(
+    design: Path | None, angle, compensator, form, fitness, sample_time, platform="paper-xy"
+):
     """The problem the options describe, and the platform preset to record."""
     from ..compensators import make_compensator
     from ..io.design import load_design
+    from ..platforms import get_platform
     from ..scenarios import StepScenario
     from ..tuning import TuningProblem, default_bounds
 
     if design is None:
-        h = 1e-3 if sample_time is None else sample_time
-        check_sampling(3.0, h)
+        plat = get_platform(platform)
+        check_sampling(3.0, plat.sample_time if sample_time is None else sample_time)
         return (
             TuningProblem.paper(
                 angle,
                 compensator or DEFAULT_COMPENSATOR,
+                platform=platform,  # default: the realistic table (dualaxis.platforms)
                 form=form or "parallel",
                 fitness=fitness,
-                sample_time=h,
+                sample_time=sample_time,
             ),
-            "paper-xy",
+            platform,
         )
     d = load_design(design)
     if not isinstance(d.scenario, StepScenario):
@@ -144,11 +150,9 @@ def tune(
             help="Maximum evaluated candidates (default: 17,500 for cmaes, the paper's EP budget)."
         ),
     ] = None,
-    parents: Annotated[int | None, typer.Option(help="EP parents ω_p (paper: 100).")] = None,
-    offspring: Annotated[
-        int | None, typer.Option(help="EP offspring per parent l (paper: 7).")
-    ] = None,
-    popsize: Annotated[int | None, typer.Option(help="CMA-ES population size.")] = None,
+    parents: ParentsOpt = None,
+    offspring: OffspringOpt = None,
+    popsize: PopsizeOpt = None,
     baseline: Annotated[
         bool,
         typer.Option(
@@ -175,6 +179,7 @@ def tune(
         float | None,
         typer.Option(help="Controller sample time without a design file, s (default 1e-3)."),
     ] = None,
+    platform: PlatformOpt = "paper-xy",
     out: Annotated[
         str, typer.Option(help="Output directory (design.toml, result.json, PNG figures).")
     ] = "runs/tune",
@@ -182,8 +187,6 @@ def tune(
 ) -> None:
     """Tune PID gains (and compensator parameters) on a step along the line at θ; ends
     with a verdict (specification per axis, certificate, contour error)."""
-    from rich.progress import Progress
-
     from ..io.atomic import check_output_dir
     from ..io.runs import write_tune_run
     from ..pipeline import tune_with_baseline
@@ -194,6 +197,8 @@ def tune(
         out_path = output_dir(out)
         check_output_dir(out_path, "tune")
         check_angle(angle)
+        if design is not None and platform != "paper-xy":
+            raise DesignError("--platform applies without a design file; the design names its own")
         problem, platform = _tuning_problem(
             design,
             15.0 if angle is None and design is None else angle,
@@ -208,6 +213,7 @@ def tune(
                 certificate,
             ),
             sample_time,
+            platform,
         )
         if baseline and problem.system.compensator.kind == "none":
             raise DesignError(
@@ -231,9 +237,7 @@ def tune(
         )
         if work.seconds > 60:
             err_console.print(f"estimated work: {describe(work)}", soft_wrap=True)
-        with Progress(
-            *progress_columns("{task.fields[name]}"), console=err_console, transient=False
-        ) as progress:
+        with progress_bar("{task.fields[name]}", "{task.description}", transient=False) as progress:
             by_evals = evaluations is not None or (optimizer == "cmaes" and generations is None)
             total = (evaluations or CMAES_EVALUATIONS) if by_evals else (generations or 25)
 
@@ -246,15 +250,11 @@ def tune(
             result = tune_with_baseline(
                 problem,
                 baseline=baseline,
-                optimizer=optimizer,
-                seed=seed,
-                generations=generations,
-                evaluations=evaluations,
-                n_parents=parents,
-                n_offspring=offspring,
-                popsize=popsize,
                 platform=platform,
                 callbacks=callbacks,
+                **tune_options(
+                    optimizer, seed, generations, evaluations, parents, offspring, popsize
+                ),
             )
         written = write_tune_run(out_path, result.runs)
     except DesignError as exc:

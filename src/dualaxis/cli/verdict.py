@@ -125,15 +125,21 @@ def contour_line(system: Any, metrics: Any) -> Line:
 
 
 def conditions_line(system: Any, scenario: Any, extra: str = "") -> Line:
-    """The conditions the numbers hold under: the move, its duration and the sample time."""
+    """The conditions the numbers hold under: the move, its duration, the sample time, the
+    command limit and whether the drives are ideal."""
+    import math
+
     sc = scenario
     h = system.sample_time
     unit = _unit(system, "x")
     if getattr(sc, "kind", "") == "step":
-        move = f"a {fmt(sc.amplitude, digits=4)} {unit} step along {fmt(sc.angle_deg)}°"
+        move = f"a {si(sc.amplitude, unit)} step along {fmt(sc.angle_deg)}°"
     else:
         move = f"the {getattr(sc, 'name', 'trajectory')} trajectory"
     text = f"conditions: {move}, {fmt(sc.duration)} s at a sample time of {eng(h, 3)} s"
+    limits = [v for v in system.command_limits() if math.isfinite(v)]
+    text += f", command limit ±{fmt(max(limits))} V" if limits else ", unlimited command"
+    text += ", ideal drives" if system.ideal_drives else ", realistic drives (DAC, encoder, delay)"
     if system.compensator.active:
         text += f", {system.compensator.kind} compensator"
     else:

@@ -28,7 +28,7 @@ from numba import njit
 
 from ..controllers import filtered_derivative
 from ..errors import DesignError
-from .base import Compensator, CompiledStage, check_filter
+from .base import Compensator, CompiledStage, DerivativeState, check_filter
 from .registry import register
 
 __all__ = ["PIDCompensator"]
@@ -80,12 +80,10 @@ def _update_pd(ws, cp, cs, eps, d, n, h):
         d[j] = cp[0, j] * e + cp[1, j] * dc
 
 
-class _State:
+class _State(DerivativeState):
     def __init__(self, nb: int, filter_time: float, h: float):
+        super().__init__(nb, filter_time, h)
         self.integral = np.zeros(nb)
-        self.deriv = np.zeros(nb)
-        self.prev = np.zeros(nb)
-        self.filter_time, self.h = filter_time, h
 
 
 @register
@@ -161,12 +159,11 @@ class PIDCompensator(Compensator):
         return _State(params.shape[0], self.filter_time, sample_time)
 
     def reference_step(self, state: Any, params: np.ndarray, eps: np.ndarray) -> np.ndarray:
-        state.deriv = filtered_derivative(state.deriv, eps, state.prev, state.filter_time, state.h)
-        state.prev = eps
+        deriv = state.derivative(eps)
         if not self.integral:
-            return params[:, 0] * eps + params[:, 1] * state.deriv
+            return params[:, 0] * eps + params[:, 1] * deriv
         state.integral = state.integral + state.h * eps
-        return params[:, 0] * eps + params[:, 1] * state.integral + params[:, 2] * state.deriv
+        return params[:, 0] * eps + params[:, 1] * state.integral + params[:, 2] * deriv
 
     def compiled(self) -> CompiledStage:
         if not self.integral:

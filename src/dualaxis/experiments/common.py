@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,10 +19,16 @@ from ..contour import Path
 from ..errors import DesignError
 from ..fitness import Fitness
 from ..io.jsonio import to_jsonable
+from ..metrics import contour_stats
 from ..scenarios import TrajectoryScenario
+from ..seeds import spawn_seeds
 from .paper import TABLE1_ANGLES
 
+if TYPE_CHECKING:
+    from ..simulation import SimulationResult
+
 __all__ = [
+    "STATS",
     "VERDICTS",
     "CaseResult",
     "Claim",
@@ -32,6 +38,7 @@ __all__ = [
     "Table",
     "close_to",
     "fmt",
+    "path_errors",
 ]
 
 #: The three verdicts a claim can get.
@@ -383,6 +390,30 @@ def path_of(scenario: TrajectoryScenario) -> Path:
     return scenario.path
 
 
+#: The contour-error statistics :func:`path_errors` keeps of a run (the path's units).
+STATS = ("eq1_max", "eq1_rms", "true_max", "true_rms")
+
+
+def path_errors(result: SimulationResult, path: Path) -> dict[str, Any]:
+    """The contour errors of ``result``'s first candidate against ``path``.
+
+    Returns ``result``, ``true`` (the nearest-point distance per sample) and the
+    :data:`STATS` ``eq1_max``, ``eq1_rms`` (Eq. 1), ``true_max``, ``true_rms`` (RMS
+    time-weighted, as :func:`dualaxis.metrics.contour_stats`).
+    """
+    true = path.distance(result.x[0], result.y[0])
+    e1 = contour_stats(result.t, result.contour_error[0])
+    tr = contour_stats(result.t, true)
+    return {
+        "result": result,
+        "true": true,
+        "eq1_max": float(e1["max"]),
+        "eq1_rms": float(e1["rms"]),
+        "true_max": float(tr["max"]),
+        "true_rms": float(tr["rms"]),
+    }
+
+
 def tune_with_progress(
     problem,
     settings: Settings,
@@ -420,5 +451,5 @@ def tune_with_progress(
 
 def seeds_for(seed: int, names: Sequence[str]) -> dict[str, int]:
     """Independent, repeatable seeds for named sub-runs of one master seed."""
-    kids = np.random.SeedSequence(seed).spawn(len(names))
-    return {n: int(k.generate_state(1)[0] % (2**31)) for n, k in zip(names, kids, strict=True)}
+    seeds = spawn_seeds(seed, len(names), modulus=2**31)
+    return dict(zip(names, seeds, strict=True))

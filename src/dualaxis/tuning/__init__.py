@@ -23,6 +23,7 @@ from .tune import (
     CMAES_EVALUATIONS,
     CMAES_RESTARTS,
     CMAES_WARM_SIGMA,
+    TuneOptions,
     check_certifiable,
     tune,
 )
@@ -35,6 +36,7 @@ __all__ = [
     "PID_BOUNDS",
     "AngleResult",
     "GainSchedule",
+    "TuneOptions",
     "TuneResult",
     "TuningProblem",
     "check_certifiable",
