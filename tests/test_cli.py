@@ -30,6 +30,11 @@ def strict_json(text: str):
     return json.loads(text, parse_constant=refuse)
 
 
+def flat(text: str) -> str:
+    """Text of a rich table or help panel with the frame and line breaks taken out."""
+    return " ".join(text.replace("│", " ").replace("┃", " ").split())
+
+
 def ok(r):
     assert r.exit_code == 0, r.output
     assert r.exception is None
@@ -139,19 +144,89 @@ def test_unstable_gains_are_refused_clearly(tmp_path):
     # ki far above what kp and kd can hold: Routh-Hurwitz fails for the X loop
     f = _variant(tmp_path, "ki = 1.808e-6", "ki = 10.0")
     refused(run("evaluate", f), "do not stabilise")
-    r = ok(run("certify", f, "--json"))
-    assert strict_json(r.stdout)["stability"]["nominal_stable"] is False
+    # certify reports it (a result, not an error) and exits 1: not certified
+    r = run("certify", f, "--json")
+    assert r.exit_code == 1 and isinstance(r.exception, SystemExit), r.output
+    st = strict_json(r.stdout)["stability"]
+    assert st["nominal_stable"] is False
+    assert st["g1"] is None and "not nominally stable" in st["infinite"]["g1"]
+    r = run("certify", f)
+    assert r.exit_code == 1 and "NOT certified by either certificate (exit status 1)" in r.stdout
+    assert "inf: the X loop is unstable" in flat(r.stdout)
 
 
 @pytest.mark.parametrize(
-    "args",
-    [("evaluate",), ("tune", "--evaluations", "many"), ("tune", "--no-such"), ("frobnicate",)],
+    "args,msg",
+    [
+        (("evaluate",), "Missing argument"),
+        (("tune", "--evaluations", "many"), "Invalid value for '--evaluations'"),
+        (("tune", "--no-such"), "No such option"),
+        (("frobnicate",), "No such command"),
+    ],
 )
-def test_usage_errors_exit_2(args):
-    """A missing argument, a mistyped value or option: click's usage error, status 2."""
-    r = run(*args)
-    assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
-    assert r.stdout == "" and "Usage:" in r.stderr
+def test_usage_errors_exit_2_with_one_line(args, msg):
+    """A missing argument, a mistyped value or option: status 2 and one error line that
+    points to --help (not a framed usage panel)."""
+    line = refused(run(*args), msg)
+    assert "--help" in line
+
+
+def test_version_and_help():
+    from dualaxis import __version__
+
+    r = ok(run("--version"))
+    assert r.stdout.strip() == f"dualaxis {__version__}"
+    r = ok(run("tune", "--help"))
+    assert "<bool>" not in r.stdout  # flags take no value
+    for flag in ("--baseline", "--json", "--paper-fitness", "--certificate", "--platform"):
+        assert flag in r.stdout
+    assert "default: the design's, else neural" in flat(r.stdout)
+    r = ok(run("certify", "--help"))
+    assert "Exit status: 0 if the design is certified" in flat(r.stdout)
+
+
+def test_user_text_is_printed_literally(tmp_path):
+    """Names in brackets, emoji codes and closing tags are shown as typed, in errors and
+    in normal output alike (rich markup is off everywhere)."""
+    d = tmp_path / "[v2]" / ":thumbs_up:[/bold]"
+    d.mkdir(parents=True)
+    f = d / "design[1].toml"
+    f.write_text((EXAMPLES / "paper-15deg.toml").read_text())
+    r = ok(run("evaluate", f))
+    assert str(f) in r.stdout
+    r = ok(run("tune", "--compensator", "none", "--evaluations", "30", "--out", d / "run[x]"))
+    assert f"wrote {d / 'run[x]'}/design.toml" in " ".join(r.stderr.split())
+    assert "👍" not in r.stdout + r.stderr
+
+
+def test_bom_is_accepted(tmp_path):
+    f = tmp_path / "bom.toml"
+    f.write_bytes(b"\xef\xbb\xbf" + (EXAMPLES / "paper-15deg.toml").read_bytes())
+    a = strict_json(ok(run("evaluate", f, "--json")).stdout)
+    b = strict_json(ok(run("evaluate", EXAMPLES / "paper-15deg.toml", "--json")).stdout)
+    assert a["contour_error"] == b["contour_error"]
+
+
+def test_evaluate_ends_with_a_verdict_and_json_has_it():
+    r = ok(run("evaluate", EXAMPLES / "paper-15deg.toml"))
+    text = " ".join(r.stdout.split())
+    assert "verdict:" in text
+    assert "specification NOT met on X: never rises to 90 % of the step" in text
+    assert "steady-state error 883 mm (88.3 % of the step)" in text
+    assert "specification met on Y" in text
+    res = strict_json(ok(run("evaluate", EXAMPLES / "paper-15deg.toml", "--json")).stdout)
+    assert res["spec"]["x"]["met"] is False and res["spec"]["y"]["met"] is True
+    assert res["stability"]["infinite"] == {}
+
+
+def test_certify_prints_inf_with_the_reason():
+    r = ok(run("certify", EXAMPLES / "polisher-case4-pid.toml"))
+    text = " ".join(r.stdout.split())
+    assert "│ g1 │ inf │" in text.replace("  ", " ") or "g1 │ inf" in text
+    assert "integral action" in text and "certified (exit status 0)" in text
+    st = strict_json(ok(run("certify", EXAMPLES / "polisher-case4-pid.toml", "--json")).stdout)
+    assert st["stability"]["g1"] is None  # strict JSON has no inf ...
+    assert "γ_ε is infinite" in st["stability"]["infinite"]["g1"]  # ... and says why
 
 
 # ----------------------------------------------------------------------------- tune
@@ -213,7 +288,7 @@ def test_tune_writes_a_complete_run_directory(tmp_path):
         (("--compensator", "none", "--baseline"), "--baseline"),
         (("--seed", "-3"), "seed"),
         (("--spec-overshoot", "-1"), "overshoot"),
-        (("--sample-time", "0"), "sample_time"),
+        (("--sample-time", "0"), "--sample-time must be a positive"),
         (("--form", "pd"), "form"),
         ((EXAMPLES / "neural-arc.toml",), "kind = 'step'"),
         ((EXAMPLES / "paper-15deg.toml", "--form", "i-pd"), "--sample-time and --form"),
@@ -258,14 +333,17 @@ def test_tune_from_a_design_file_keeps_its_structure(tmp_path):
 
 
 def test_out_directory_rules(tmp_path):
-    """A previous result is replaced whole (never merged); anything else is refused
-    before any work is done."""
+    """A previous result of the same command is replaced whole; anything else — a file
+    put beside it, a foreign directory, a file — is refused before any work is done."""
     out = tmp_path / "run"
     base = ["--compensator", "none", "--evaluations", "30", "--out", out]
     ok(run("tune", *base))
+    marker = strict_json((out / ".dualaxis-run.json").read_text())
+    assert marker["command"] == "tune" and "result.json" in marker["files"]
+    ok(run("tune", *base))  # our own previous result: replaced
     (out / "stale.txt").write_text("old")
-    ok(run("tune", *base))
-    assert not (out / "stale.txt").exists() and (out / "result.json").is_file()
+    refused(run("tune", *base), "holds files dualaxis did not write (stale.txt)")
+    assert (out / "stale.txt").read_text() == "old" and (out / "result.json").is_file()
     other = tmp_path / "mine"
     other.mkdir()
     (other / "thesis.tex").write_text("precious")
@@ -279,6 +357,44 @@ def test_out_directory_rules(tmp_path):
     refused(run("tune", "--out", a_file), "is not a directory")
     for cmd in (("tune",), ("schedule",), ("reproduce", "--quick")):
         refused(run(*cmd, "--out", "/proc/dualaxis-cannot-write"), "cannot write")
+
+
+def test_stale_staging_of_a_killed_run_is_cleaned(tmp_path):
+    """SIGKILL during the write leaves .NAME.tmp-* behind; the next run removes it."""
+    out = tmp_path / "run"
+    stale = tmp_path / ".run.tmp-dead1234"
+    stale.mkdir()
+    (stale / "result.json").write_text("half")
+    (tmp_path / ".run.tmp-dead1234.lock").write_text("")
+    ok(run("tune", "--compensator", "none", "--evaluations", "30", "--out", out))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_tune_ends_with_a_verdict(tmp_path):
+    """Every tune says whether the spec was met, per axis, the certificate and the
+    contour error, with its conditions — also without --baseline, and when it failed."""
+    r = ok(run("tune", "--compensator", "none", "--evaluations", "40", "--out", tmp_path / "a"))
+    text = " ".join(r.stderr.split())
+    assert "verdict (none):" in text
+    assert "specification" in text and "on X" in text and "on Y" in text
+    assert "no compensator: the certificate is nominal stability" in text
+    assert "contour error (Eq. 1): max" in text
+    assert "conditions: a 1 mm step along 15°, 3 s at a sample time of 1.00e-3 s" in text
+    assert "cmaes" in text and "seed 0" in text
+
+
+def test_tune_pid_is_the_certifiable_pd_compensator(tmp_path):
+    """--compensator pid tunes Koren's controller without integral action, which can pass
+    the paper's certificate (with ki it never can, see test_bad_input)."""
+    out = tmp_path / "pid"
+    args = ["--compensator", "pid", "--baseline", "--evaluations", "60", "--seed", "1"]
+    r = ok(run("tune", *args, "--out", out, "--json"))
+    res = strict_json(r.stdout)
+    assert set(res["params"]) >= {"c_kp", "c_kd"} and "c_ki" not in res["params"]
+    assert res["certified"] is True
+    assert "the paper's certificate passes" in " ".join(r.stderr.split())
+    design = tomllib.loads((out / "design.toml").read_text())
+    assert design["compensator"]["kind"] == "pid" and "ki" not in design["compensator"]
 
 
 # ----------------------------------------------------------------------------- schedule

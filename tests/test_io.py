@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 
 from dualaxis.errors import DesignError
-from dualaxis.io.atomic import atomic_file, atomic_write_text, staged_directory
+from dualaxis.io.atomic import (
+    MARKER,
+    atomic_file,
+    atomic_write_text,
+    clean_stale,
+    read_marker,
+    staged_directory,
+)
 from dualaxis.io.jsonio import dumps, finite_or_none, to_jsonable
 
 
@@ -59,13 +66,14 @@ def test_atomic_file_writes_whole_or_not_at_all(tmp_path):
 
 def test_staged_directory_replaces_whole_or_leaves_alone(tmp_path):
     out = tmp_path / "run"
-    with staged_directory(out, "result.json") as d:
+    with staged_directory(out, "tune") as d:
         (d / "result.json").write_text("{}")
         (d / "old.txt").write_text("x")
-    with staged_directory(out, "result.json") as d:
+    assert read_marker(out)["files"] == ["old.txt", "result.json"]
+    with staged_directory(out, "tune") as d:
         (d / "result.json").write_text("[]")
-    assert sorted(p.name for p in out.iterdir()) == ["result.json"]  # replaced, not merged
-    with pytest.raises(RuntimeError), staged_directory(out, "result.json") as d:
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "result.json"]  # not merged
+    with pytest.raises(RuntimeError), staged_directory(out, "tune") as d:
         (d / "result.json").write_text("half")
         raise RuntimeError
     assert (out / "result.json").read_text() == "[]"
@@ -76,3 +84,43 @@ def test_staged_directory_replaces_whole_or_leaves_alone(tmp_path):
     with pytest.raises(DesignError, match="refusing to replace"), staged_directory(mine, "m"):
         pass
     assert (mine / "thesis.tex").read_text() == "precious"
+
+
+def test_a_file_added_during_the_run_is_not_replaced(tmp_path):
+    """The check is repeated just before the swap: a file that appeared in --out while the
+    run was computing survives, and the run says so."""
+    out = tmp_path / "run"
+    with staged_directory(out, "tune") as d:
+        (d / "result.json").write_text("{}")
+    with pytest.raises(DesignError, match=r"notes\.txt"), staged_directory(out, "tune") as d:
+        (d / "result.json").write_text("[]")
+        (out / "notes.txt").write_text("written meanwhile")
+    assert (out / "notes.txt").read_text() == "written meanwhile"
+    assert (out / "result.json").read_text() == "{}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_stale_staging_is_cleaned_but_a_live_one_is_not(tmp_path):
+    """A staging folder whose lock nobody holds (its process was killed) is removed by the
+    next run; one whose process still runs (a concurrent run) is left alone; a previous
+    result caught in mid-swap comes back."""
+    out = tmp_path / "run"
+    dead = tmp_path / ".run.tmp-dead"
+    dead.mkdir()
+    (tmp_path / ".run.tmp-dead.lock").write_text("")
+    legacy = tmp_path / ".run.tmp-old_version"  # an older version's staging: no lock
+    legacy.mkdir()
+    probe = tmp_path / ".run.probe-x"
+    probe.mkdir()
+    with staged_directory(out, "tune") as live:
+        (live / "result.json").write_text("{}")
+        assert not dead.exists() and not legacy.exists() and not probe.exists()
+        clean_stale(out)  # another run starting meanwhile
+        assert live.is_dir() and (live / "result.json").is_file()
+    assert (out / "result.json").read_text() == "{}"
+    # killed between moving the previous result aside and moving the new one in
+    out.rename(tmp_path / ".run.tmp-abc.old")
+    (tmp_path / ".run.tmp-abc").mkdir()
+    clean_stale(out)
+    assert (out / "result.json").read_text() == "{}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]

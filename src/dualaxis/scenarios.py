@@ -47,9 +47,10 @@ def check_samples(duration: float, sample_time: float) -> int:
             f"{sample_time:.3g} s: use a sample_time below {duration / 2:.3g} s"
         )
     if not ratio <= MAX_SAMPLES:
+        count = f"{ratio:.3g}" if math.isfinite(ratio) else "more than 1e+308"
         raise DesignError(
             f"scenario of {duration:.3g} s at sample_time {sample_time:.3g} s needs "
-            f"{ratio:.3g} samples; more than {MAX_SAMPLES:.3g} is refused"
+            f"{count} samples; more than {MAX_SAMPLES:.3g} is refused"
         )
     return round(ratio)
 

@@ -101,7 +101,7 @@ def evaluate(design: DesignArg, json_out: JsonOpt = False) -> None:
     if json_out:
         typer.echo(dumps(res))
         return
-    console.print(literal(design), style="bold")
+    console.print(literal(design), style="bold", soft_wrap=True)
     print_evaluation(to_jsonable(res), _values(cert), infinite)
     lines = []
     if verdicts is not None:
@@ -132,7 +132,7 @@ def certify(design: DesignArg, json_out: JsonOpt = False) -> None:
     if json_out:
         typer.echo(dumps({"design": str(design), "stability": {**st, "infinite": infinite}}))
     else:
-        console.print(literal(design), style="bold")
+        console.print(literal(design), style="bold", soft_wrap=True)
         print_stability(_values(cert), infinite)
         lines = certificate_line(d.system, cert)
         lines.append(

@@ -24,6 +24,7 @@ __all__ = [
     "SpecSettle",
     "check_angle",
     "check_sampling",
+    "check_tune_options",
     "make_fitness",
     "output_dir",
 ]
@@ -123,6 +124,36 @@ def check_sampling(duration: float, sample_time: float, what: str = "--sample-ti
         raise DesignError(f"{what} = {sample_time:.3g} s: {exc}") from None
 
 
+def check_tune_options(
+    optimizer: str,
+    seed: int,
+    generations: int | None,
+    evaluations: int | None,
+    parents: int | None,
+    offspring: int | None,
+    popsize: int | None,
+) -> None:
+    """Refuse bad optimiser options before any work (and before the progress display)."""
+    from ..tuning.tune import optimizer_settings
+
+    if seed < 0:
+        raise DesignError(f"seed must be a non-negative integer, got {seed}")
+    for name, v in (
+        ("generations", generations),
+        ("evaluations", evaluations),
+        ("--parents", parents),
+        ("--offspring", offspring),
+        ("--popsize", popsize),
+    ):
+        if v is not None and v < 1:
+            raise DesignError(f"{name} must be a positive integer, got {v}")
+    optimizer_settings(optimizer, parents, offspring, popsize, None)
+
+
+#: Most candidates in one generation (``--popsize``, ``--parents`` x ``--offspring``).
+MAX_GENERATION = 1_000_000
+
+
 def generation_size(
     optimizer: str, dim: int, parents: int | None, offspring: int | None, popsize: int | None
 ) -> int:
@@ -150,9 +181,15 @@ def tune_workload(
     """The :class:`~dualaxis.workload.Workload` of a tune (``runs`` runs of the budget),
     after refusing a budget smaller than one generation."""
     from ..tuning import CMAES_EVALUATIONS
-    from ..workload import Workload
+    from ..workload import Workload, human_bytes
 
     gen = generation_size(optimizer, dim, parents, offspring, popsize)
+    if gen > MAX_GENERATION:
+        raise DesignError(
+            f"one generation of {gen:.3g} candidates is too large: its population, its "
+            f"simulation and its certificate would each need about {human_bytes(gen * 2000.0)}; "
+            f"at most {MAX_GENERATION:.0e} candidates per generation"
+        )
     if evaluations is not None and evaluations < gen:
         raise DesignError(
             f"--evaluations {evaluations} is less than one generation of {optimizer} here "

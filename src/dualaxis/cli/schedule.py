@@ -19,6 +19,7 @@ from .options import (
     SpecSettle,
     SpecSSE,
     check_sampling,
+    check_tune_options,
     make_fitness,
     output_dir,
     tune_workload,
@@ -78,6 +79,7 @@ def schedule(
 
     try:
         out_path = output_dir(out)
+        check_tune_options(optimizer, seed, generations, evaluations, parents, offspring, popsize)
         check_output_dir(out_path, "schedule")
         grid = parse_angles(angles)
         if isinstance(workers, bool) or workers < 1:

@@ -22,6 +22,7 @@ from .options import (
     SpecSSE,
     check_angle,
     check_sampling,
+    check_tune_options,
     make_fitness,
     output_dir,
     tune_workload,
@@ -100,8 +101,11 @@ def _progress_callback(progress, task, total, by_evaluations=False):
     return cb
 
 
-def verdict_lines(run, name: str = "") -> list:
-    """The verdict of one tuned run (:class:`~dualaxis.tuning.TuneResult`)."""
+def verdict_lines(run, baseline=None) -> list:
+    """The verdict of one tuned run (:class:`~dualaxis.tuning.TuneResult`); with its
+    ``baseline`` run, whether the compensator improved on it at all."""
+    import numpy as np
+
     from .verdict import certificate_line, conditions_line, contour_line, spec_lines
 
     prob, ev = run.problem, run.evaluation
@@ -114,6 +118,20 @@ def verdict_lines(run, name: str = "") -> list:
         f"seed {run.seed}, fitness Ō = {run.fitness:.4g}"
     )
     lines.append(conditions_line(prob.system, sc, extra))
+    if baseline is not None:
+        same_pid = np.allclose(run.params[:6], baseline.params[:6], rtol=0, atol=0)
+        if same_pid and run.fitness <= baseline.fitness:
+            comp = prob.system.compensator
+            values = ", ".join(
+                f"{n} = {v:.3g}" for n, v in zip(comp.param_names, run.params[6:], strict=True)
+            )
+            lines.append(
+                (
+                    None,
+                    "the compensator found nothing to improve on the PID-only design: the best "
+                    f"candidate is the warm start itself ({values}, i.e. no cross-coupling)",
+                )
+            )
     return lines
 
 
@@ -195,6 +213,7 @@ def tune(
 
     try:
         out_path = output_dir(out)
+        check_tune_options(optimizer, seed, generations, evaluations, parents, offspring, popsize)
         check_output_dir(out_path, "tune")
         check_angle(angle)
         if design is not None and platform != "paper-xy":
@@ -261,7 +280,7 @@ def tune(
         fail(str(exc))
     if baseline:
         print_comparison(list(result.runs), result.comparison())
-    print_verdict(verdict_lines(result.tuned), title=f"verdict ({result.name})")
+    print_verdict(verdict_lines(result.tuned, result.baseline), title=f"verdict ({result.name})")
     err_console.print(
         f"wrote {literal(out_path)}/design.toml, result.json, step_x.png, step_y.png, "
         "contour_error.png, fitness.png",
