@@ -4,9 +4,6 @@ and the ``dualaxis reproduce`` command."""
 import base64
 import csv
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -167,21 +164,5 @@ def test_cli_reproduce_wiring(tmp_path, monkeypatch):
     assert r.exit_code == 2 and "refusing" in r.output
 
 
-@pytest.mark.slow
-def test_reproduce_quick_from_the_command_line(tmp_path):
-    """The real thing, as a user runs it (about 40 s on two cores)."""
-    out = tmp_path / "quick"
-    p = subprocess.run(
-        [sys.executable, "-m", "dualaxis.cli", "reproduce", "--quick", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert p.returncode == 0, p.stderr
-    s = json.loads((out / "summary.json").read_text())
-    assert s["run"]["quick"] is True and len(s["claims"]) >= 38
-    figures = sorted(Path(out / "figures").glob("*.png"))
-    assert len(figures) >= 12
-    html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == len(figures)
-    assert len(list((out / "tables").glob("*.csv"))) >= 10
+# The quick reproduction as a user runs it, from the command line: tests/test_readme.py
+# (the README shows that command).
