@@ -200,6 +200,18 @@ FILE_CASES = [
         "non-numeric entry",
     ),
     (
+        "h-10s-long-run",
+        "evaluate",
+        lambda t: _write(
+            t,
+            "h.toml",
+            PAPER.replace("sample_time = 1e-4", "sample_time = 10.0").replace(
+                "duration = 3.0", "duration = 1000.0"
+            ),
+        ),
+        "the sample time 10 s is too long for them",
+    ),
+    (
         "tune-integral-pid",
         "tune",
         lambda t: EXAMPLES / "polisher-case4-pid.toml",

@@ -4,7 +4,6 @@ runs, stdout carries only the JSON, bad input ends the process with status 2 and
 Everything else about the commands is tested in-process in ``tests/test_cli.py``.
 """
 
-import json
 import os
 import shutil
 import subprocess
@@ -56,15 +55,8 @@ def test_console_script_is_declared_and_starts():
         assert cmd in p.stdout
 
 
-def test_evaluate_json_is_all_of_stdout():
-    p = run("evaluate", EXAMPLES / "paper-15deg.toml", "--json")
-    assert p.returncode == 0, p.stderr
-
-    def refuse(token):
-        raise AssertionError(f"non-standard JSON token {token}")
-
-    res = json.loads(p.stdout, parse_constant=refuse)
-    assert set(res) >= {"design", "axes", "contour_error", "stability"}
+# That stdout carries only the JSON is checked on the README's `evaluate --json` command,
+# as a real process: tests/test_readme.py.
 
 
 def test_bad_input_ends_the_process_with_one_line(tmp_path):

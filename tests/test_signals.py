@@ -115,22 +115,23 @@ def _check_stopped(code, elapsed, err, out: Path, word: str = "interrupted", sta
     assert leftovers == []
 
 
-def test_ctrl_c_stops_tune(tmp_path):
+@pytest.mark.parametrize(
+    "sig,word,status", [(signal.SIGINT, "interrupted", 130), (signal.SIGTERM, "terminated", 143)]
+)
+def test_signal_stops_tune(tmp_path, sig, word, status):
     out = tmp_path / "run"
     p = _start(["tune", "--compensator", "none", "--out", out], tmp_path)
     try:
         _wait_for(p, "evals ")
-        code, elapsed, err = _interrupt(p)
+        code, elapsed, err = _interrupt(p, sig)
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
-    _check_stopped(code, elapsed, err, out)
+    _check_stopped(code, elapsed, err, out, word, status)
 
 
-@pytest.mark.parametrize(
-    "sig,word,status", [(signal.SIGINT, "interrupted", 130), (signal.SIGTERM, "terminated", 143)]
-)
-def test_signal_stops_schedule_and_its_workers(tmp_path, sig, word, status):
+def test_ctrl_c_stops_schedule_and_its_workers(tmp_path):
+    sig, word, status = signal.SIGINT, "interrupted", 130
     out = tmp_path / "table"
     args = ["schedule", "--angles", "-90:90:15", "--compensator", "none", "--workers", "2"]
     p = _start([*args, "--out", out], tmp_path)

@@ -23,6 +23,7 @@ from .errors import DesignError
 
 __all__ = [
     "BYTES_PER_SAMPLE",
+    "GENERATION_SECONDS",
     "MAX_SECONDS",
     "SERIES_BYTES",
     "Workload",
@@ -41,9 +42,14 @@ BYTES_PER_SAMPLE = 112
 #: metrics and the true contour error compute from them).
 SERIES_BYTES = 200
 #: Candidate-steps per second assumed for a batch of candidates (population) and for a
-#: single candidate (no batching to amortise the per-sample cost) on the compiled kernel.
-BATCH_RATE = 2.0e7
-SINGLE_RATE = 1.0e7
+#: single candidate (no batching to amortise the per-sample cost, and the metrics and
+#: drive effort computed from the kept series) on the compiled kernel; measured on a busy
+#: 2-core machine: 1.8e7 (700 neural candidates), 0.9e6 (``evaluate`` of 2e7 samples).
+BATCH_RATE = 1.5e7
+SINGLE_RATE = 0.8e6
+#: Seconds per generation of a tuning run besides the simulation (the certificate of the
+#: candidates, the optimiser): measured 0.05-0.1 s on the 15 deg neural problem.
+GENERATION_SECONDS = 0.05
 #: Work refused outright: more than a day at the assumed rates.
 MAX_SECONDS = 86_400.0
 #: Share of the available memory a command may plan to use.
@@ -113,6 +119,8 @@ class Workload:
         Candidates whose full time series are kept at once.
     parallel
         Simultaneous jobs of this size (worker processes), each with its own memory.
+    generations
+        Generations in total (each costs :data:`GENERATION_SECONDS` besides simulating).
     what
         What the job is, for messages (``"the scenario"``, ``"the tuning run"``).
     """
@@ -123,6 +131,7 @@ class Workload:
     series: float = 0.0
     parallel: int = 1
     what: str = "the simulation"
+    generations: float = 0.0
 
     @property
     def candidate_steps(self) -> float:
@@ -138,7 +147,8 @@ class Workload:
     def seconds(self) -> float:
         """Estimated wall time at the assumed rates (parallel jobs share the work)."""
         rate = BATCH_RATE if self.batch > 1 else SINGLE_RATE
-        return self.candidate_steps / rate / max(1, min(self.parallel, os.cpu_count() or 1))
+        serial = self.candidate_steps / rate + self.generations * GENERATION_SECONDS
+        return serial / max(1, min(self.parallel, os.cpu_count() or 1))
 
 
 def describe(w: Workload) -> str:

@@ -208,4 +208,5 @@ def tune_workload(
         series=1.0,  # the figures keep one run's time series
         parallel=parallel,
         what=what,
+        generations=total * runs / gen,
     )

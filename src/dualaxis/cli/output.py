@@ -248,16 +248,18 @@ def print_schedule(sched) -> None:
     t = Table(
         title="Gain schedule (Table 1)",
         box=box.SIMPLE_HEAD,
-        padding=(0, 1),
-        collapse_padding=True,
+        padding=(0, 0),  # the box's one-space divider separates columns: 80 columns suffice
         pad_edge=False,
+        show_edge=False,
     )
     for c in ("θ°", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y", "Ō", "x met", "y met"):
         t.add_column(c, justify="right", no_wrap=True)
     for a, g, f, m in zip(
         sched.angles_deg, sched.gains, sched.fitness, sched.spec_met, strict=True
     ):
-        t.add_row(f"{a:g}", *(eng(v) for v in g), fmt(f), fmt(bool(m[0])), fmt(bool(m[1])))
+        t.add_row(
+            f"{a:g}", *(eng(v) for v in g), fmt(f, digits=3), fmt(bool(m[0])), fmt(bool(m[1]))
+        )
     width = err_console.width
     need = t.__rich_measure__(err_console, err_console.options).maximum
     if need > width and not err_console.is_terminal:

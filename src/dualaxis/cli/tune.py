@@ -122,8 +122,12 @@ def verdict_lines(run, baseline=None) -> list:
         same_pid = np.allclose(run.params[:6], baseline.params[:6], rtol=0, atol=0)
         if same_pid and run.fitness <= baseline.fitness:
             comp = prob.system.compensator
-            values = ", ".join(
-                f"{n} = {v:.3g}" for n, v in zip(comp.param_names, run.params[6:], strict=True)
+            values = (
+                ", ".join(
+                    f"{n} = {v:.3g}" for n, v in zip(comp.param_names, run.params[6:], strict=True)
+                )
+                if comp.n_params <= 3
+                else "its parameters at their starting values"
             )
             lines.append(
                 (

@@ -72,7 +72,17 @@ def contour_window(runs: dict) -> float:
     return min(end, duration) if duration > 0 else 1.0
 
 
-def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = None):
+def _scale(size: float) -> tuple[float, str]:
+    """A factor and SI prefix that put lengths of ``size`` in a readable range."""
+    for factor, prefix in ((1.0, ""), (1e3, "m"), (1e6, "µ"), (1e9, "n")):
+        if abs(size) * factor >= 1.0:
+            return factor, prefix
+    return 1e9, "n"
+
+
+def step_response_figure(
+    runs: dict, axis: str, spec=None, label: str | None = None, unit: str = "m"
+):
     """Position of one axis for each named run (``{name: SimulationResult}``, first
     candidate of each), with the reference and, if given, the spec's bands.
 
@@ -92,25 +102,32 @@ def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = N
         limit and the steady-state tolerance.
     label
         Axis label for the title (e.g. ``"X"``).
+    unit
+        The axis's unit (``"m"``, ``"rad"``), shown with a prefix that suits the step
+        (a 1 mm step is drawn in mm).
     """
     name = label or axis.upper()
+    first = next(iter(runs.values()))
+    size = float(np.max(np.abs(getattr(first.reference, axis)))) or 1.0
+    k, prefix = _scale(size)
     fig, (ax0, ax1) = plt.subplots(
         1, 2, figsize=(10.5, 4.2), constrained_layout=True, gridspec_kw={"width_ratios": [1, 1]}
     )
     t_end = transient_window(runs, axis)
     ref = target = None
     styles = ("-", "--", ":", "-.")
-    for k, (run_name, res) in enumerate(runs.items()):
+    for n, (run_name, res) in enumerate(runs.items()):
         y = np.asarray(getattr(res, axis)[0], float)
         ref = np.asarray(getattr(res.reference, axis), float)
         target = float(ref[-1])
         t = np.asarray(res.t, float)
         win = t <= t_end
-        ls = styles[k % len(styles)]
-        ax0.plot(t[win], y[win], ls=ls, lw=1.6, label=run_name)
-        err = np.abs(y - target)
+        ls = styles[n % len(styles)]
+        ax0.plot(t[win], k * y[win], ls=ls, lw=1.6, label=run_name)
+        err = k * np.abs(y - target)
         ax1.semilogy(t, np.where(err > 0, err, np.nan), ls=ls, lw=1.2, label=run_name)
     if ref is not None and target is not None:
+        target = k * target
         ax0.axhline(target, color="k", ls="--", lw=1, label="reference")
         if spec is not None and target != 0:
             ax0.axhspan(target * 0.98, target * 1.02, color="0.85", zorder=0, label="±2 % band")
@@ -131,12 +148,12 @@ def step_response_figure(runs: dict, axis: str, spec=None, label: str | None = N
             )
     ax0.set_xlim(0.0, t_end)
     ax0.set_xlabel("time (s)")
-    ax0.set_ylabel(f"{name} position (m)")
+    ax0.set_ylabel(f"{name} position ({prefix}{unit})")
     ax0.set_title(f"{name}-axis step response: the first {t_end:.3g} s")
     ax0.grid(True, alpha=0.3)
     ax0.legend(loc="lower right", fontsize=8)
     ax1.set_xlabel("time (s)")
-    ax1.set_ylabel("|target − position| (m, log scale)")
+    ax1.set_ylabel(f"|target − position| ({prefix}{unit}, log scale)")
     ax1.set_title("distance from the target, whole run")
     ax1.grid(True, alpha=0.3, which="both")
     ax1.legend(loc="upper right", fontsize=8)
@@ -177,14 +194,14 @@ def fitness_history_figure(histories: dict, optimizers: dict | None = None):
     ``evaluations``, ``best``, ``mean`` lists, as in ``result.json``).
 
     The solid line is the best fitness found so far (it never decreases); the thin line
-    the best of each generation, which drops whenever IPOP-CMA-ES restarts from a fresh
-    population (the best so far is kept). For EP (``optimizers[name] == "ep"``) the mean
+    the best of each generation, which can lie far below it — after an IPOP-CMA-ES restart
+    from a fresh population, or when a warm start (evaluated first) is better than what
+    the search finds around it. The best so far is what the run returns. For EP (``optimizers[name] == "ep"``) the mean
     fitness of the parents is drawn too, dashed; CMA-ES has no parents, and the mean of
     its population (infeasible candidates count 0) says little, so it is not drawn.
     """
     optimizers = optimizers or {}
     fig, ax = plt.subplots(figsize=(7.5, 4.2), constrained_layout=True)
-    restarts = False
     for name, h in histories.items():
         x = np.asarray(h.get("evaluations") or h["generation"], float)
         best = np.array([np.nan if v is None else v for v in h["best"]], float)
@@ -204,29 +221,35 @@ def fitness_history_figure(histories: dict, optimizers: dict | None = None):
             ax.plot(
                 x, mean, ls="--", lw=1, color=line.get_color(), label=f"{name}: mean of parents"
             )
-        elif np.any(best[1:] < 0.5 * so_far[:-1]):
-            restarts = True
     ax.set_xlabel("evaluations")
     ax.set_ylabel("fitness Ō (Eq. 23, dimensionless)")
-    ax.set_title(
-        "Fitness history" + (" (drops: IPOP restarts from a fresh population)" if restarts else "")
-    )
+    ax.set_title("Fitness history")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     return fig
 
 
 def schedule_figure(schedule):
-    """The six PID gains of a :class:`~dualaxis.tuning.GainSchedule` against angle."""
+    """The six PID gains of a :class:`~dualaxis.tuning.GainSchedule` against angle; an
+    angle whose tuned design does not meet the specification on both axes is drawn with
+    an open marker (the line between angles is the log-linear interpolation the schedule
+    applies)."""
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.8), constrained_layout=True)
     names = (("kp", "V/m"), ("ki", "V/(m·s)"), ("kd", "V·s/m"))
     a = np.asarray(schedule.angles_deg)
+    met = np.all(np.asarray(schedule.spec_met, bool).reshape(a.size, -1), axis=1)
     for j, (ax, (n, unit)) in enumerate(zip(axes, names, strict=True)):
-        ax.semilogy(a, schedule.gains[:, j], "o-", label=f"{n}_x")
-        ax.semilogy(a, schedule.gains[:, 3 + j], "s-", label=f"{n}_y")
+        for col, marker, axis in ((j, "o", "x"), (3 + j, "s", "y")):
+            g = schedule.gains[:, col]
+            (line,) = ax.semilogy(a, g, "-", label=f"{n}_{axis}")
+            ax.semilogy(a[met], g[met], marker, ls="none", color=line.get_color())
+            ax.semilogy(a[~met], g[~met], marker, ls="none", mfc="none", color=line.get_color())
         ax.set_xlabel("contour angle θ (deg)")
         ax.set_ylabel(f"{n} ({unit})")
         ax.grid(True, alpha=0.3, which="both")
         ax.legend()
-    fig.suptitle("Gain schedule")
+    title = "Gain schedule"
+    if not np.all(met):
+        title += " (open markers: specification not met at that angle)"
+    fig.suptitle(title)
     return fig

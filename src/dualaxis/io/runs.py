@@ -59,8 +59,14 @@ def write_tune_run(out: Path, runs: dict) -> dict:
         r = runs[main]
         spec = r.problem.fitness.spec
         s = r.problem.system
-        save_png(step_response_figure(sims, "x", spec, s.plant_x.name), tmp / "step_x.png")
-        save_png(step_response_figure(sims, "y", spec, s.plant_y.name), tmp / "step_y.png")
+        save_png(
+            step_response_figure(sims, "x", spec, s.plant_x.name, s.plant_x.unit),
+            tmp / "step_x.png",
+        )
+        save_png(
+            step_response_figure(sims, "y", spec, s.plant_y.name, s.plant_y.unit),
+            tmp / "step_y.png",
+        )
         save_png(contour_error_figure(sims), tmp / "contour_error.png")
         save_png(
             fitness_history_figure(
