@@ -124,3 +124,22 @@ def test_stale_staging_is_cleaned_but_a_live_one_is_not(tmp_path):
     clean_stale(out)
     assert (out / "result.json").read_text() == "{}"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_a_result_of_an_older_version_is_recognised(tmp_path):
+    """Results written before the marker existed are replaced when they hold nothing but
+    what that version wrote; with anything else beside them they are refused."""
+    out = tmp_path / "run"
+    out.mkdir()
+    for name in ("result.json", "design.toml", "fitness.png"):
+        (out / name).write_text("old")
+    with staged_directory(out, "tune") as d:
+        (d / "result.json").write_text("new")
+    assert (out / "result.json").read_text() == "new" and not (out / "fitness.png").exists()
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "result.json").write_text("old")
+    (old / "notes.txt").write_text("mine")
+    with pytest.raises(DesignError, match="did not write"), staged_directory(old, "tune"):
+        pass
+    assert (old / "notes.txt").read_text() == "mine"

@@ -52,6 +52,34 @@ __all__ = [
 #: The file that marks a directory as a result written by dualaxis.
 MARKER = ".dualaxis-run.json"
 
+#: What each command wrote before it left a marker (dualaxis 0.1): a directory without
+#: marker that holds its key file (first) and nothing but these is recognised as such a
+#: result and may be replaced; anything beside them makes it someone else's.
+LEGACY_FILES = {
+    "tune": (
+        "result.json",
+        "design.toml",
+        "step_x.png",
+        "step_y.png",
+        "contour_error.png",
+        "fitness.png",
+        "baseline/",
+        "baseline/design.toml",
+        "baseline/result.json",
+    ),
+    "schedule": ("schedule.json", "table1.csv", "results.json", "schedule.png"),
+    "reproduce": (
+        "summary.json",
+        "report.md",
+        "report.html",
+        "data.json",
+        "figures/",
+        "figures/*.png",
+        "tables/",
+        "tables/*.csv",
+    ),
+}
+
 
 @contextmanager
 def atomic_file(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
@@ -120,6 +148,8 @@ def _refuse_foreign(out: Path, command: str) -> None:
     if not present:
         return
     marker = read_marker(out)
+    if marker is None and _legacy_result(present, command):
+        return
     if marker is None:
         raise DesignError(
             f"--out {out} is a non-empty directory that dualaxis did not write (it has no "
@@ -138,6 +168,16 @@ def _refuse_foreign(out: Path, command: str) -> None:
             f"--out {out} holds files dualaxis did not write ({shown}); refusing to replace "
             "it: move them or choose another --out"
         )
+
+
+def _legacy_result(present: list[str], command: str) -> bool:
+    """Whether ``present`` is exactly (a subset of) what ``command`` wrote before markers."""
+    import fnmatch
+
+    patterns = LEGACY_FILES.get(command)
+    if not patterns or patterns[0] not in present:
+        return False
+    return all(any(fnmatch.fnmatchcase(e, p) for p in patterns) for e in present)
 
 
 # ----------------------------------------------------------------------------- staging
