@@ -387,7 +387,7 @@ def test_tune_pid_is_the_certifiable_pd_compensator(tmp_path):
     """--compensator pid tunes Koren's controller without integral action, which can pass
     the paper's certificate (with ki it never can, see test_bad_input)."""
     out = tmp_path / "pid"
-    args = ["--compensator", "pid", "--baseline", "--evaluations", "60", "--seed", "1"]
+    args = ["--compensator", "pid", "--evaluations", "60", "--seed", "1"]
     r = ok(run("tune", *args, "--out", out, "--json"))
     res = strict_json(r.stdout)
     assert set(res["params"]) >= {"c_kp", "c_kd"} and "c_ki" not in res["params"]
@@ -402,7 +402,8 @@ def test_tune_pid_is_the_certifiable_pd_compensator(tmp_path):
 
 def test_schedule_writes_table1_and_schedule(tmp_path):
     out = tmp_path / "sched"
-    args = ["--angles", "0,45,90", "--optimizer", "ep", "--generations", "2", "--parents", "6"]
+    args = ["--angles", "0,45,90", "--compensator", "none", "--optimizer", "ep"]
+    args += ["--generations", "2", "--parents", "6"]
     r = ok(run("schedule", *args, "--offspring", "2", "--workers", "1", "--out", out, "--json"))
     rows = (out / "table1.csv").read_text().splitlines()
     assert rows[0].split(",")[:7] == ["angle_deg", "kp_x", "ki_x", "kd_x", "kp_y", "ki_y", "kd_y"]

@@ -55,7 +55,9 @@ def _status(w):
 
     if w.seconds < 1.0:
         return nullcontext()
-    return err_console.status(f"simulating {describe(w)}")
+    from rich.text import Text
+
+    return err_console.status(Text(f"simulating {describe(w)}"))
 
 
 def evaluate(design: DesignArg, json_out: JsonOpt = False) -> None:
