@@ -186,7 +186,7 @@ def print_evaluation(res: dict, stability: dict, infinite: dict[str, str]) -> No
     units = {slot: res["platform"][slot].get("unit", "m") for slot in ("x", "y")}
     for slot in ("x", "y"):
         a = res["axes"][slot]
-        label = f"{slot} ({res['platform'][slot]['name']})"
+        label = f"{slot} ({literal(res['platform'][slot]['name'])})"
         if not a.get("commanded", True):
             label += " — not commanded"
         t.add_row(
