@@ -3,7 +3,7 @@
 :func:`hinf_norm` is the public entry (coefficients in ``z``, ``w = z - 1`` or ``s``);
 :func:`hinf_in_variable` works on coefficients already in the working variable
 (``"w"`` or ``"s"``) and is what the certificate uses. The magnitude ``|num/den|`` is
-evaluated by one fused, parallel numba pass (:func:`rational_magnitude`), with the numpy
+evaluated by one fused, compiled numba pass (:func:`rational_magnitude`), with the numpy
 reference :func:`rational_magnitude_numpy`; the supremum search is
 :func:`dualaxis.stability.sweep.sup_over_frequency`.
 """
@@ -43,29 +43,36 @@ _rational_magnitude_compiled: Callable[..., np.ndarray] | None
 try:  # The tuner screens thousands of candidates a generation: one fused compiled pass.
     import numba as _nb
 
-    @_nb.njit(cache=True, nogil=True, parallel=True)
+    @_nb.njit(cache=True, inline="always")
+    def magnitude_at(num, den, b, w, discrete, h):  # pragma: no cover - compiled
+        """``|num(x)/den(x)|`` of row ``b`` at ``w`` rad/s (``x = exp(j w h) - 1`` or ``j w``);
+        ``inf`` (``nan``) where the denominator vanishes and the numerator does not (does)."""
+        if discrete:
+            sn = np.sin(0.5 * w * h)
+            x = complex(-2.0 * sn * sn, np.sin(w * h))
+        else:
+            x = complex(0.0, w)
+        pn = complex(num[b, 0], 0.0)
+        for i in range(1, num.shape[1]):
+            pn = pn * x + num[b, i]
+        pd = complex(den[b, 0], 0.0)
+        for i in range(1, den.shape[1]):
+            pd = pd * x + den[b, i]
+        an, ad = abs(pn), abs(pd)
+        if ad == 0.0:
+            return np.inf if an > 0.0 else np.nan
+        return an / ad
+
+    # Serial: one call sweeps a few hundred points per candidate (well under a
+    # millisecond); a parallel region per call cost more than it saved, and far more on a
+    # busy machine (docs/performance.md, "Threads").
+    @_nb.njit(cache=True, nogil=True)
     def _rational_magnitude_kernel(num, den, omega, discrete, h):  # pragma: no cover - compiled
         nb, nk = omega.shape
         out = np.empty((nb, nk))
-        for b in _nb.prange(nb):
+        for b in range(nb):
             for k in range(nk):
-                w = omega[b, k]
-                if discrete:
-                    sn = np.sin(0.5 * w * h)
-                    x = complex(-2.0 * sn * sn, np.sin(w * h))
-                else:
-                    x = complex(0.0, w)
-                pn = complex(num[b, 0], 0.0)
-                for i in range(1, num.shape[1]):
-                    pn = pn * x + num[b, i]
-                pd = complex(den[b, 0], 0.0)
-                for i in range(1, den.shape[1]):
-                    pd = pd * x + den[b, i]
-                an, ad = abs(pn), abs(pd)
-                if ad == 0.0:
-                    out[b, k] = np.inf if an > 0.0 else np.nan
-                else:
-                    out[b, k] = an / ad
+                out[b, k] = magnitude_at(num, den, b, omega[b, k], discrete, h)
         return out
 
     _rational_magnitude_compiled = _rational_magnitude_kernel

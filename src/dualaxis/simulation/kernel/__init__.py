@@ -36,7 +36,6 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import get_num_threads, set_num_threads
 
 from ...errors import DesignError
 from ...metrics import Metrics
@@ -47,8 +46,16 @@ from ..result import SimulationResult
 from .build import kernel_for
 from .loop import MAX_BLOCK, METRICS, SERIES
 from .metrics_pass import N_RAW, metrics_from_raw
+from .threads import get_threads, run_blocks, set_threads
 
-__all__ = ["kernel_supports", "metrics_compiled", "simulate_compiled", "step_targets"]
+__all__ = [
+    "get_threads",
+    "kernel_supports",
+    "metrics_compiled",
+    "set_threads",
+    "simulate_compiled",
+    "step_targets",
+]
 
 
 def kernel_supports(system: DualAxisSystem) -> bool:
@@ -128,24 +135,22 @@ def block_size(nb: int, threads: int) -> int:
 
 
 def _launch(kernel: Any, args: tuple, mode: int, targets: np.ndarray, out, raw) -> None:
-    """Run the kernel with no more threads than there are blocks of candidates.
+    """Run the kernel over all blocks of candidates on the kernel's threads.
 
-    A parallel region waits for all of its threads; on a busy machine a thread with
-    nothing to do can take milliseconds to be scheduled (measured: a one-candidate call
-    0.08 ms on one thread, 2-4 ms median on two). Small batches run on fewer threads.
+    A batch of one block runs in the calling thread: no hand-over at all (a
+    one-candidate call costs ~0.1 ms). Larger batches are split into blocks that the
+    calling thread and the pool threads pull one at a time (:mod:`.threads`).
     """
     nb = args[6].shape[0]
-    threads = get_num_threads()
+    threads = get_threads()
     bsize = block_size(nb, threads)
     n_blocks = -(-nb // bsize)
-    if 0 < n_blocks < threads:
-        set_num_threads(n_blocks)
-        try:
-            kernel(np.int64(bsize), *args, np.int64(mode), targets, out, raw)
-        finally:
-            set_num_threads(threads)
-    else:
-        kernel(np.int64(bsize), *args, np.int64(mode), targets, out, raw)
+    bs, md = np.int64(bsize), np.int64(mode)
+
+    def call(b0: int, b1: int) -> None:
+        kernel(np.int64(b0), np.int64(b1), bs, *args, md, targets, out, raw)
+
+    run_blocks(call, n_blocks, threads)
 
 
 def simulate_compiled(

@@ -1,4 +1,4 @@
-"""The compiled loop: stages composed per sample, blocks of candidates in parallel.
+"""The compiled loop: stages composed per sample, blocks of candidates one after another.
 
 This module is also a *template*: :mod:`.build` writes a copy of it per compensator
 (into the kernel cache directory) and binds ``compensator_init`` /
@@ -17,7 +17,7 @@ expressions, so the two agree to rounding.
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from dualaxis.compensators.none import NoCompensator
 from dualaxis.simulation.kernel.metrics_pass import metrics_finish, metrics_init, metrics_step
@@ -119,14 +119,18 @@ def block(
         metrics_finish(ma, acc, t, i0, n, raw)
 
 
-@njit(parallel=True, cache=True, fastmath=False, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 def kernel(
-    bsize, ax, bx, cx, ay, by, cy, gains, ctrl, pc, csettings, h,
+    b0, b1, bsize, ax, bx, cx, ay, by, cy, gains, ctrl, pc, csettings, h,
     t, rx, ry, sn, cs, tw, gain_sched, mode, targets, out, raw,
 ):  # fmt: skip
-    """All candidates, in parallel blocks of ``bsize``; see :func:`block`."""
+    """Blocks ``b0 .. b1-1`` of ``bsize`` candidates, one after the other; see :func:`block`.
+
+    Serial and ``nogil``: the launcher (:mod:`dualaxis.simulation.kernel`) runs it on its
+    own threads, which pull blocks one at a time (no OpenMP: see ``docs/performance.md``).
+    """
     nb = gains.shape[0]
-    for blk in prange((nb + bsize - 1) // bsize):
+    for blk in range(b0, b1):
         block(
             blk * bsize, min(nb, (blk + 1) * bsize), ax, bx, cx, ay, by, cy, gains, ctrl,
             pc, csettings, h, t, rx, ry, sn, cs, tw, gain_sched, mode, targets, out, raw,
