@@ -849,3 +849,69 @@ def test_compiled_magnitude_sweep_equals_numpy(variable):
     ref = rational_magnitude_numpy(num, den, omega, variable, 1e-3)
     got = rational_magnitude(num, den, variable, 1e-3)(omega)
     np.testing.assert_allclose(got, ref, rtol=1e-12)
+
+
+def _screen_population(rng, nb, base):
+    pid = np.exp(rng.uniform(np.log(0.3), np.log(3.0), (nb, 6))) * np.asarray(base)
+    net = rng.normal(size=(nb, 10)) * np.r_[np.full(6, 3.0), np.full(3, 0.02), 0.3]
+    # Network sizes over two decades, so that many candidates sit near the boundary.
+    return np.hstack([pid, net * 10 ** rng.uniform(-1.0, 1.0, (nb, 1))])
+
+
+@pytest.mark.parametrize("deg", [15.0, 0.0, 90.0, -45.0, 60.0])
+@pytest.mark.parametrize("platform", ["watch-polisher", "paper-xy", "third-order"])
+@pytest.mark.parametrize("proofs", [True, False])
+def test_paper_screen_gives_the_certificates_verdicts(deg, platform, proofs, monkeypatch):
+    """The tuner's screen (lower bounds reject, proved upper bounds accept, full sweeps for
+    the rest) gives exactly nominal_stable's and certify(paper_only=True)'s verdicts; also
+    when no upper bound is proved and every survivor takes the full sweep."""
+    from dualaxis.stability import screen
+    from dualaxis.stability.screen import paper_screen
+
+    if not proofs:
+        monkeypatch.setattr(screen, "_bounded_on_circle", lambda n, d, u, need: ~need)
+
+    rng = np.random.default_rng(int(deg) + 100)
+    if platform == "third-order":
+        px = Plant((2.0,), (1.0, 3.0, 2.0, 0.0), name="third")
+        plants, base = (px, WP[1]), np.r_[2.0, 0.5, 1.0, CASE4_2]
+    elif platform == "paper-xy":
+        plants, base = XY, np.r_[TABLE1_X, TABLE1_Y] * 1e4
+    else:
+        plants, base = WP, np.r_[CASE4_1, CASE4_2]
+    system = DualAxisSystem(*plants, sample_time=H, compensator=NeuralCompensator())
+    p = _screen_population(rng, 400, base)
+    th = math.radians(deg)
+    with np.errstate(all="ignore"):
+        nominal, certified = paper_screen(system, p, th)
+        ref_nominal = np.all(nominal_stable(system, p), axis=1)
+        ref = np.zeros(p.shape[0], bool)
+        ref[ref_nominal] = certify(system, p[ref_nominal], th, paper_only=True).paper_certified
+    assert np.array_equal(nominal, ref_nominal)
+    assert np.array_equal(certified, ref)
+    assert 0 < np.sum(certified) < np.sum(nominal) < p.shape[0]  # every outcome occurs
+
+
+def test_circle_bound_proves_only_true_bounds():
+    """|num/den| <= U is proved for U just above the dense-sweep maximum and never for U
+    below it, including sharp resonances and a slow pole next to z = 1."""
+    from dualaxis.stability.polynomials import polymul, taylor_shift
+    from dualaxis.stability.screen import _bounded_on_circle
+
+    rng = np.random.default_rng(11)
+    rows = []
+    for _ in range(200):
+        # Stable z-poles: a light resonance, a slow real pole near 1, two random ones.
+        r, phi = 1 - 10 ** rng.uniform(-4, -1), rng.uniform(0.01, 3.0)
+        den = np.real(np.poly([r * np.exp(1j * phi), r * np.exp(-1j * phi)]))
+        den = polymul(den, np.poly([1 - 10 ** rng.uniform(-7, -3), rng.uniform(-0.9, 0.9)]))
+        num = np.r_[0.0, rng.normal(size=4)]
+        rows.append((taylor_shift(num[None], 1.0)[0], taylor_shift(den[None], 1.0)[0]))
+    num = np.array([a for a, _ in rows])
+    den = np.array([b for _, b in rows])
+    w = np.linspace(0.0, np.pi, 400001)
+    zw = np.exp(1j * w) - 1
+    peak = np.array([np.max(np.abs(np.polyval(a, zw) / np.polyval(b, zw))) for a, b in rows])
+    need = np.ones(len(rows), bool)
+    assert _bounded_on_circle(num, den, peak * 1.01, need).mean() > 0.95
+    assert not np.any(_bounded_on_circle(num, den, peak * 0.999, need))

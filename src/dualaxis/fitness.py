@@ -238,6 +238,7 @@ def evaluate_fitness(
     *,
     engine: str = "auto",
     certificate: bool = True,
+    nominal: np.ndarray | None = None,
 ) -> FitnessResult:
     """Simulate, measure, certify and score a population on a step scenario.
 
@@ -258,6 +259,10 @@ def evaluate_fitness(
         path when the penalty is known to be 1 — no compensator, or candidates already
         screened by the certificate (``constraint = "reject"``): only nominal stability is
         checked, ``S = 1`` and ``FitnessResult.certificate`` is ``None``.
+    nominal
+        With ``certificate=False``: the ``(B,)`` nominal stability of ``params`` if the
+        caller already has it (the tuner's ``feasible()`` computed it), so that it is not
+        computed again; ``None`` computes it.
     """
 
     fit = fitness or Fitness()
@@ -265,10 +270,10 @@ def evaluate_fitness(
         raise DesignError("the fitness is defined on a step scenario")
     p = system.check_params(params)
     with np.errstate(all="ignore"):
-        return _evaluate(system, p, scenario, fit, engine, certificate)
+        return _evaluate(system, p, scenario, fit, engine, certificate, nominal)
 
 
-def _evaluate(system, p, scenario, fit, engine, with_certificate) -> FitnessResult:
+def _evaluate(system, p, scenario, fit, engine, with_certificate, nominal) -> FitnessResult:
     from .simulation import simulate_metrics
 
     if with_certificate:
@@ -276,7 +281,10 @@ def _evaluate(system, p, scenario, fit, engine, with_certificate) -> FitnessResu
         stable = np.asarray(cert.nominal_stable, bool)
     else:
         cert = None
-        stable = np.all(nominal_stable(system, p), axis=1)
+        if nominal is not None and np.shape(nominal) == (p.shape[0],):
+            stable = np.asarray(nominal, bool)
+        else:
+            stable = np.all(nominal_stable(system, p), axis=1)
     m = simulate_metrics(system, p, scenario, engine=engine)
     a = abs(scenario.amplitude)
     tf = scenario.duration

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-__all__ = ["frequency_variable", "sup_over_frequency"]
+__all__ = ["frequency_variable", "grid_range", "grid_size", "sup_over_frequency"]
 
 #: Grid density of the frequency sweep (points per decade) and its bounds.
 _PER_DECADE = 40
@@ -30,14 +30,12 @@ def frequency_variable(omega: np.ndarray, variable: str, h: float) -> np.ndarray
     return -2.0 * sn * sn + 1j * np.sin(omega * h)
 
 
-def _grid(
-    features: np.ndarray, domain: str, h: float, n_grid: int | None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Sweep frequencies ``(B, N)`` (sorted, rad/s) and the upper end ``(B,)``.
+def grid_range(features: np.ndarray, domain: str, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper ends ``(lo, hi)`` (``(B,)``, rad/s) of the log sweep.
 
-    ``features`` are s-equivalent poles and zeros ``(B, R)``: their magnitudes set the
-    range of the log grid, and their imaginary parts (and those +- the real part) are
-    added, so a resonance is sampled at its peak whatever its damping."""
+    ``features`` are s-equivalent poles and zeros ``(B, R)``: the sweep runs from a
+    thousandth of the smallest magnitude to the Nyquist frequency (discrete) or a
+    thousand times the largest magnitude (continuous)."""
     mag = np.abs(features)
     ok = np.isfinite(mag) & (mag > 0)
     big = np.max(np.where(ok, mag, 0.0), axis=1, initial=0.0)
@@ -48,9 +46,30 @@ def _grid(
         hi = np.maximum(1e3 * big, 1e3)
     small = np.where(np.isfinite(small), small, 1.0)
     lo = np.clip(small / 1e3, hi * 1e-15, hi * 1e-3)
+    return lo, hi
+
+
+def grid_size(lo: np.ndarray, hi: np.ndarray, n_grid: int | None = None) -> int:
+    """Points of the log sweep: ``n_grid``, else 40 per decade of the widest row's range
+    (200-1600). It depends on the whole batch, so a batch's rows share one grid size."""
+    if n_grid:
+        return n_grid
     decades = float(np.max(np.log10(hi / lo)))
-    n = n_grid or int(np.clip(math.ceil(_PER_DECADE * decades), _MIN_GRID, _MAX_GRID))
+    return int(np.clip(math.ceil(_PER_DECADE * decades), _MIN_GRID, _MAX_GRID))
+
+
+def _grid(
+    features: np.ndarray, domain: str, h: float, n_grid: int | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sweep frequencies ``(B, N)`` (sorted, rad/s) and the upper end ``(B,)``.
+
+    ``features`` are s-equivalent poles and zeros ``(B, R)``: their magnitudes set the
+    range of the log grid (:func:`grid_range`), and their imaginary parts (and those +-
+    the real part) are added, so a resonance is sampled at its peak whatever its damping."""
+    lo, hi = grid_range(features, domain, h)
+    n = grid_size(lo, hi, n_grid)
     base = lo[:, None] * (hi / lo)[:, None] ** np.linspace(0.0, 1.0, n)[None, :]
+    mag = np.abs(features)
     im, re = np.abs(features.imag), np.abs(features.real)
     extra = np.concatenate([im, im + re, np.abs(im - re), mag], axis=1)
     extra = np.where(np.isfinite(extra), np.minimum(extra, hi[:, None]), hi[:, None])

@@ -16,6 +16,7 @@ from ..optim import Bounds, reflect_unit
 from ..plants import platform_preset
 from ..scenarios import StepScenario
 from ..stability import certify, nominal_stable
+from ..stability.screen import paper_screen
 from ..system import DualAxisSystem
 from .bounds import default_bounds
 
@@ -51,6 +52,11 @@ class TuningProblem:
     bounds: Bounds
     fitness: Fitness = field(default_factory=Fitness)
     engine: str = "auto"
+    #: Rows (as bytes) that :meth:`feasible` found nominally stable since the last
+    #: evaluation, so that :meth:`__call__` does not compute nominal stability again.
+    _stable_rows: dict[bytes, bool] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         if self.bounds.dim != self.system.n_params:
@@ -94,21 +100,40 @@ class TuningProblem:
         x = np.atleast_2d(np.asarray(x, dtype=float))
         ok = np.all(np.isfinite(x), axis=1)
         out = np.zeros(x.shape[0], dtype=bool)
-        if np.any(ok):
-            out[ok] = np.all(nominal_stable(self.system, x[ok]), axis=1)
-        check = (
-            self.fitness.constraint == "reject" and self.system.compensator.n_params and np.any(out)
-        )
-        if check:
-            with np.errstate(all="ignore"):
-                cert = certify(
-                    self.system,
-                    x[out],
-                    self.scenario.theta,
-                    paper_only=self.fitness.certificate == "paper",
-                )
-            out[out] = self.fitness.certified(cert)
+        if not np.any(ok):
+            return out
+        check = self.fitness.constraint == "reject" and bool(self.system.compensator.n_params)
+        with np.errstate(all="ignore"):
+            if check and self.fitness.certificate == "paper":
+                # The verdicts of nominal_stable and certify(paper_only=True), bit for bit,
+                # with the roots computed once and most H-infinity sweeps skipped.
+                out[ok] = paper_screen(self.system, x[ok], self.scenario.theta)[1]
+            else:
+                out[ok] = np.all(nominal_stable(self.system, x[ok]), axis=1)
+                if check and np.any(out):
+                    cert = certify(
+                        self.system,
+                        x[out],
+                        self.scenario.theta,
+                        paper_only=self.fitness.certificate == "paper",
+                    )
+                    out[out] = self.fitness.certified(cert)
+        rows = self._stable_rows
+        if len(rows) > 1 << 17:  # feasible() without evaluations (a caller's own filter)
+            rows.clear()
+        for r in x[out]:
+            rows[r.tobytes()] = True
         return out
+
+    def _known_stable(self, x: np.ndarray) -> np.ndarray | None:
+        """Nominal stability of ``x`` as :meth:`feasible` found it, if it saw every row."""
+        rows = self._stable_rows
+        if not rows:
+            return None
+        x = np.asarray(x, dtype=float)
+        known = x.ndim == 2 and all(r.tobytes() in rows for r in x)
+        rows.clear()  # one generation's worth: the next feasible() calls refill it
+        return np.ones(x.shape[0], dtype=bool) if known else None
 
     def evaluate(self, x: np.ndarray) -> FitnessResult:
         """Full fitness evaluation (metrics, certificate, verdicts) of a population."""
@@ -119,6 +144,7 @@ class TuningProblem:
         # The penalty is 1 without a compensator, or when feasible() already rejected
         # every candidate that fails the certificate: skip recomputing it.
         needs_g = self.system.compensator.n_params and self.fitness.constraint == "penalty"
+        known = self._known_stable(x)
         return evaluate_fitness(
             self.system,
             x,
@@ -126,6 +152,7 @@ class TuningProblem:
             self.fitness,
             engine=self.engine,
             certificate=bool(needs_g),
+            nominal=None if needs_g else known,
         ).fitness
 
     def design(self, params: np.ndarray, platform: str | None = None) -> Design:
