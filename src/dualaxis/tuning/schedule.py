@@ -292,11 +292,13 @@ def tune_schedule(
             if progress:
                 progress(out.angle_deg, out)
     else:
-        # Each worker runs the compiled kernel on one thread so workers don't oversubscribe.
-        env_threads = os.environ.get("NUMBA_NUM_THREADS")
-        os.environ["NUMBA_NUM_THREADS"] = "1"
+        # Processes x threads: each worker runs the kernel on one thread and OpenBLAS on
+        # one thread, so that `workers` processes use `workers` CPUs (docs/performance.md).
+        single = {"DUALAXIS_THREADS": "1", "NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+        saved = {k: os.environ.get(k) for k in single}
+        os.environ.update(single)
         try:
-            # "spawn", not fork: the kernel's OpenMP threads make fork() unsafe.
+            # "spawn", not fork: forking a process that runs threads is unsafe.
             ctx = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
                 futures = [pool.submit(_tune_one, j) for j in jobs]
@@ -306,10 +308,11 @@ def tune_schedule(
                     if progress:
                         progress(out.angle_deg, out)
         finally:
-            if env_threads is None:
-                os.environ.pop("NUMBA_NUM_THREADS", None)
-            else:
-                os.environ["NUMBA_NUM_THREADS"] = env_threads
+            for var, old in saved.items():
+                if old is None:
+                    os.environ.pop(var, None)
+                else:
+                    os.environ[var] = old
     results = [done[float(a)] for a in angles]
     params = np.array([r.params for r in results])
     sched = GainSchedule(
