@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from dualaxis.compensators.none import NoCompensator
+from dualaxis.simulation.kernel.borrow import borrow
 from dualaxis.simulation.kernel.metrics_pass import metrics_finish, metrics_init, metrics_step
 from dualaxis.simulation.kernel.stages import (
     errors,
@@ -95,6 +96,32 @@ def block(
     ws = compensator_init(cp, csettings, n)
     ma, acc = metrics_init(n)
 
+    # The time loop works on borrowed views (no reference counting: see .borrow); the
+    # owners stay referenced until after the loop.
+    owners = (ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp)
+    owners2 = (pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, out, gain_sched)
+    (ax_, bx_, cx_, ay_, by_, cy_, ctrl_x_, ctrl_y_, gk_, cp_, cs_, sx_, sy_, tmp_) = borrow(owners)
+    (pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, out_, gs_) = borrow(
+        owners2
+    )
+    _time_loop(
+        i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
+        ax_, bx_, cx_, ay_, by_, cy_, ctrl_x_, ctrl_y_, gk_, cp_, cs_, sx_, sy_, tmp_,
+        pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, out_, gs_,
+    )  # fmt: skip
+    if metrics:
+        metrics_finish(owners2[11], owners2[12], t, i0, n, raw)
+    # A use of the owners after the loop: numba releases a variable after its last use.
+    return len(owners) + len(owners2)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _time_loop(
+    i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
+    ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp,
+    pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, out, gain_sched,
+):  # fmt: skip
+    """The samples of one block, on borrowed arrays (see :func:`block`)."""
     for k in range(nk):
         rxk, ryk, snk, csk, tk = rx[k], ry[k], sn[k], cs[k], t[k]
         tkm1 = t[k - 1] if k > 0 else tk
@@ -114,9 +141,6 @@ def block(
             record_series(out, i0, k, yx, yy, ex, ey, eps, ux, uy, d, n)
         plant_update(ax, bx, sx, ux, tmp, n)
         plant_update(ay, by, sy, uy, tmp, n)
-
-    if metrics:
-        metrics_finish(ma, acc, t, i0, n, raw)
 
 
 @njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
