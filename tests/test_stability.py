@@ -915,3 +915,20 @@ def test_circle_bound_proves_only_true_bounds():
     need = np.ones(len(rows), bool)
     assert _bounded_on_circle(num, den, peak * 1.01, need).mean() > 0.95
     assert not np.any(_bounded_on_circle(num, den, peak * 0.999, need))
+
+
+@pytest.mark.parametrize("hidden", [1, 3, 8])
+@pytest.mark.parametrize("n", [100.0, 37.0, math.inf])
+def test_compiled_network_gain_equals_the_scaled_input_gain(hidden, n):
+    """NeuralCompensator.eps_gain's compiled pass gives scaled_input_gain of gain_bound,
+    bit for bit."""
+    from dualaxis.stability.coupling import derivative_peak, scaled_input_gain
+
+    comp = NeuralCompensator(hidden=hidden, lam=1.3, beta=1.7, derivative_filter=n)
+    rng = np.random.default_rng(hidden)
+    pc = rng.normal(size=(500, comp.n_params)) * 10 ** rng.uniform(-3, 2, (500, 1))
+    for domain in ("discrete", "continuous"):
+        peak = derivative_peak(comp.filter_time, domain, H)
+        ref = scaled_input_gain(comp.gain_bound, pc, peak)
+        got = comp.eps_gain(pc, comp.linear_map(pc, domain, H), domain, H, 1e-6)
+        assert np.array_equal(got, ref)

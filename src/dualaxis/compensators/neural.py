@@ -270,10 +270,12 @@ class NeuralCompensator(Compensator):
     ) -> np.ndarray:
         """``gamma_c`` through the input ``(eps, D eps)``, minimised over an input scaling
         (:func:`~dualaxis.stability.coupling.scaled_input_gain`)."""
-        from ..stability.coupling import derivative_peak, scaled_input_gain
+        from ..stability.coupling import derivative_peak, scaled_network_gain
 
         peak = derivative_peak(self.filter_time, domain, sample_time)
-        return scaled_input_gain(self.gain_bound, params, peak)
+        # scaled_input_gain(self.gain_bound, params, peak), compiled (same values).
+        w1, w2, _ = self.unpack(params)
+        return scaled_network_gain(w1, np.linalg.norm(w2, axis=1), self.slope, peak)
 
     def loop_gain(self, params: np.ndarray, context: LoopContext) -> np.ndarray:
         """The smaller of two valid bounds: the frequency-wise one through ``[1; D] M`` at

@@ -20,8 +20,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
 from .hinf import hinf_in_variable
 from .loops import AxisLoop, coupled_polynomials
@@ -35,6 +37,7 @@ __all__ = [
     "exact_loop_gain",
     "loop_peak_through_derivative",
     "scaled_input_gain",
+    "scaled_network_gain",
 ]
 
 
@@ -92,6 +95,16 @@ def derivative_peak(filter_time: float, domain: str, h: float) -> float:
     return math.inf if filter_time == 0 else 1.0 / filter_time
 
 
+@lru_cache(maxsize=16)
+def _scalings(d_peak: float) -> tuple[np.ndarray, np.ndarray]:
+    """The input scalings ``alpha`` of :func:`scaled_input_gain` and ``||[1; alpha D]||``."""
+    if not math.isfinite(d_peak) or d_peak <= 0:
+        alphas = np.array([1.0])
+    else:
+        alphas = np.unique(np.r_[1.0, np.logspace(-3, 3, 61) / d_peak])
+    return alphas, np.sqrt(1.0 + (alphas * d_peak) ** 2)
+
+
 def scaled_input_gain(
     gain_bound: Callable[[np.ndarray, np.ndarray], np.ndarray], pc: np.ndarray, d_peak: float
 ) -> np.ndarray:
@@ -104,13 +117,55 @@ def scaled_input_gain(
     ``alpha`` is a valid bound. ``alpha = 1`` is the plain ``gamma_c sqrt(1 + max|D|^2)``;
     scaling the rate input by about ``1/max|D|`` (both inputs then in metres) is typically
     tens of times less conservative for a derivative filter of 100 rad/s."""
-    if not math.isfinite(d_peak) or d_peak <= 0:
-        alphas = np.array([1.0])
-    else:
-        alphas = np.unique(np.r_[1.0, np.logspace(-3, 3, 61) / d_peak])
+    alphas, factor = _scalings(float(d_peak))
     gam = gain_bound(pc, alphas)  # (B, A)
-    prod = gam * np.sqrt(1.0 + (alphas * d_peak) ** 2)[None, :]
+    prod = gam * factor[None, :]
     return prod.min(axis=1)
+
+
+@njit(cache=True, nogil=True)
+def _network_gain(w1, n2, slope, inv_alpha, factor):  # pragma: no cover - compiled
+    nb, nh = w1.shape[0], w1.shape[1]
+    out = np.empty(nb)
+    for b in range(nb):
+        s0 = slope * n2[b]
+        best = np.inf
+        nan = False
+        for a in range(inv_alpha.shape[0]):
+            ia = inv_alpha[a]
+            # The Gram matrix of W1 diag(1, 1/alpha), summed in neuron order (as einsum).
+            x, y = w1[b, 0, 0], w1[b, 0, 1] * ia
+            ga, gc, gb = x * x, y * y, x * y
+            for i in range(1, nh):
+                x, y = w1[b, i, 0], w1[b, i, 1] * ia
+                ga += x * x
+                gc += y * y
+                gb += x * y
+            d = ga - gc
+            spec = np.sqrt(0.5 * (ga + gc) + np.sqrt(0.25 * (d * d) + gb * gb))
+            v = s0 * spec * factor[a]
+            if v != v:
+                nan = True
+            elif v < best:
+                best = v
+        out[b] = np.nan if nan else best
+    return out
+
+
+def scaled_network_gain(
+    w1: np.ndarray, w2_norm: np.ndarray, slope: float, d_peak: float
+) -> np.ndarray:
+    """:func:`scaled_input_gain` of the two-input network bound
+    ``gamma_c(alpha) = slope ||W2||_2 ||W1 diag(1, 1/alpha)||_2``
+    (:meth:`~dualaxis.compensators.NeuralCompensator.gain_bound`), in one compiled pass
+    with the same operations in the same order, so the same values bit for bit.
+
+    ``w1`` is ``(B, H, 2)``, ``w2_norm`` the ``(B,)`` norms ``||W2||_2``."""
+    alphas, factor = _scalings(float(d_peak))
+    w1 = np.ascontiguousarray(w1, dtype=float)
+    return _network_gain(
+        w1, np.ascontiguousarray(w2_norm, dtype=float), float(slope), 1.0 / alphas, factor
+    )
 
 
 def loop_peak_through_derivative(ctx: LoopContext, filter_time: float) -> np.ndarray:

@@ -251,11 +251,21 @@ def _bounded_on_circle(num, den, bound, need):  # pragma: no cover - compiled
 # --------------------------------------------------------------------------- numpy side
 
 
+#: Roots of recently seen axis numerators (the same few rows, generation after generation).
+_ZEROS: dict[bytes, np.ndarray] = {}
+
+
 def _zeros(num: np.ndarray) -> np.ndarray:
-    """Roots of the rows of ``num``: computed once when every row is the same (the axis
-    numerator ``Np Dc`` does not depend on the gains), which gives the same values."""
-    if num.shape[0] > 1 and np.array_equal(num, np.broadcast_to(num[:1], num.shape)):
-        r, _ = polynomial_roots(num[:1])
+    """Roots of the rows of ``num``. The axis numerator ``Np Dc`` does not depend on the
+    gains, so usually every row is the same: its roots are computed (or looked up) once,
+    which gives the same values as computing them row by row."""
+    if num.shape[0] > 0 and np.array_equal(num, np.broadcast_to(num[:1], num.shape)):
+        key = num[:1].tobytes()
+        r = _ZEROS.get(key)
+        if r is None:
+            if len(_ZEROS) > 64:
+                _ZEROS.clear()
+            r = _ZEROS[key] = polynomial_roots(num[:1])[0]
         return np.broadcast_to(r, (num.shape[0], r.shape[1]))
     return polynomial_roots(num)[0]
 
