@@ -365,9 +365,11 @@ def tune_schedule(
             if progress:
                 progress(out.angle_deg, out)
     else:
-        # Each worker runs the compiled kernel on one thread so workers don't oversubscribe.
-        env_threads = os.environ.get("NUMBA_NUM_THREADS")
-        os.environ["NUMBA_NUM_THREADS"] = "1"
+        # Processes x threads: each worker runs the kernel on one thread and OpenBLAS on
+        # one thread, so that `workers` processes use `workers` CPUs (docs/performance.md).
+        single = {"DUALAXIS_THREADS": "1", "NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+        saved = {k: os.environ.get(k) for k in single}
+        os.environ.update(single)
 
         def collect(out: AngleResult) -> None:
             done[out.angle_deg] = out
@@ -377,10 +379,11 @@ def tune_schedule(
         try:
             _run_in_workers(jobs, workers, collect)
         finally:
-            if env_threads is None:
-                os.environ.pop("NUMBA_NUM_THREADS", None)
-            else:
-                os.environ["NUMBA_NUM_THREADS"] = env_threads
+            for var, old in saved.items():
+                if old is None:
+                    os.environ.pop(var, None)
+                else:
+                    os.environ[var] = old
     results = [done[float(a)] for a in angles]
     params = np.array([r.params for r in results])
     sched = GainSchedule(
