@@ -43,6 +43,7 @@ _DEPENDENCIES = (
     _HERE / "borrow.py",
     _PACKAGE / "controllers.py",
     _PACKAGE / "contour.py",
+    _PACKAGE / "drive.py",
     _PACKAGE / "compensators" / "none.py",
 )
 _LOCK = threading.Lock()

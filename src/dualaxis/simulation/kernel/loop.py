@@ -128,15 +128,21 @@ def block(
     (pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, out_, gs_) = borrow(
         owners2
     )
+    owners3 = (noise, drive_x, drive_y, mx, my, tex, tey, teps, in_x, in_y)
+    owners4 = (prev_x, prev_y, held_x, held_y)
+    (noise_, dx_, dy_, mx_, my_, tex_, tey_, teps_, inx_, iny_) = borrow(owners3)
+    (prevx_, prevy_, heldx_, heldy_) = borrow(owners4)
     _time_loop(
         i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
         ax_, bx_, cx_, ay_, by_, cy_, ctrl_x_, ctrl_y_, gk_, cp_, cs_, sx_, sy_, tmp_,
         pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, out_, gs_,
+        sensing, acting, noise_, dx_, dy_, mx_, my_, tex_, tey_, teps_, inx_, iny_,
+        prevx_, prevy_, heldx_, heldy_,
     )  # fmt: skip
     if metrics:
         metrics_finish(owners2[11], owners2[12], t, i0, n, raw)
     # A use of the owners after the loop: numba releases a variable after its last use.
-    return len(owners) + len(owners2)
+    return len(owners) + len(owners2) + len(owners3) + len(owners4)
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")
@@ -144,6 +150,8 @@ def _time_loop(
     i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
     ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp,
     pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, out, gain_sched,
+    sensing, acting, noise, drive_x, drive_y, mx, my, tex, tey, teps, in_x, in_y,
+    prev_x, prev_y, held_x, held_y,
 ):  # fmt: skip
     """The samples of one block, on borrowed arrays (see :func:`block`)."""
     for k in range(nk):
