@@ -1,4 +1,4 @@
-"""The compiled loop: stages composed per sample, blocks of candidates in parallel.
+"""The compiled loop: stages composed per sample, blocks of candidates one after another.
 
 This module is also a *template*: :mod:`.build` writes a copy of it per compensator
 (into the kernel cache directory) and binds ``compensator_init`` /
@@ -17,9 +17,10 @@ expressions, so the two agree to rounding.
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from dualaxis.compensators.none import NoCompensator
+from dualaxis.simulation.kernel.borrow import borrow
 from dualaxis.simulation.kernel.metrics_pass import metrics_finish, metrics_init, metrics_step
 from dualaxis.simulation.kernel.stages import (
     actuate,
@@ -119,6 +120,40 @@ def block(
     in_y = np.zeros(n) if acting else uy
     prev_x, prev_y, held_x, held_y = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
 
+    # The time loop works on borrowed views (no reference counting: see .borrow); the
+    # owners stay referenced until after the loop.
+    owners = (ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp)
+    owners2 = (pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, out, gain_sched)
+    (ax_, bx_, cx_, ay_, by_, cy_, ctrl_x_, ctrl_y_, gk_, cp_, cs_, sx_, sy_, tmp_) = borrow(owners)
+    (pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, out_, gs_) = borrow(
+        owners2
+    )
+    owners3 = (noise, drive_x, drive_y, mx, my, tex, tey, teps, in_x, in_y)
+    owners4 = (prev_x, prev_y, held_x, held_y)
+    (noise_, dx_, dy_, mx_, my_, tex_, tey_, teps_, inx_, iny_) = borrow(owners3)
+    (prevx_, prevy_, heldx_, heldy_) = borrow(owners4)
+    _time_loop(
+        i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
+        ax_, bx_, cx_, ay_, by_, cy_, ctrl_x_, ctrl_y_, gk_, cp_, cs_, sx_, sy_, tmp_,
+        pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, out_, gs_,
+        sensing, acting, noise_, dx_, dy_, mx_, my_, tex_, tey_, teps_, inx_, iny_,
+        prevx_, prevy_, heldx_, heldy_,
+    )  # fmt: skip
+    if metrics:
+        metrics_finish(owners2[11], owners2[12], t, i0, n, raw)
+    # A use of the owners after the loop: numba releases a variable after its last use.
+    return len(owners) + len(owners2) + len(owners3) + len(owners4)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _time_loop(
+    i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
+    ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp,
+    pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, out, gain_sched,
+    sensing, acting, noise, drive_x, drive_y, mx, my, tex, tey, teps, in_x, in_y,
+    prev_x, prev_y, held_x, held_y,
+):  # fmt: skip
+    """The samples of one block, on borrowed arrays (see :func:`block`)."""
     for k in range(nk):
         rxk, ryk, snk, csk, tk = rx[k], ry[k], sn[k], cs[k], t[k]
         tkm1 = t[k - 1] if k > 0 else tk
@@ -147,18 +182,19 @@ def block(
         plant_update(ax, bx, sx, in_x, tmp, n)
         plant_update(ay, by, sy, in_y, tmp, n)
 
-    if metrics:
-        metrics_finish(ma, acc, t, i0, n, raw)
 
-
-@njit(parallel=True, cache=True, fastmath=False, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 def kernel(
-    bsize, ax, bx, cx, ay, by, cy, gains, ctrl, pc, csettings, h,
+    b0, b1, bsize, ax, bx, cx, ay, by, cy, gains, ctrl, pc, csettings, h,
     t, rx, ry, sn, cs, tw, gain_sched, drive, noise, mode, targets, out, raw,
 ):  # fmt: skip
-    """All candidates, in parallel blocks of ``bsize``; see :func:`block`."""
+    """Blocks ``b0 .. b1-1`` of ``bsize`` candidates, one after the other; see :func:`block`.
+
+    Serial and ``nogil``: the launcher (:mod:`dualaxis.simulation.kernel`) runs it on its
+    own threads, which pull blocks one at a time (no OpenMP: see ``docs/performance.md``).
+    """
     nb = gains.shape[0]
-    for blk in prange((nb + bsize - 1) // bsize):
+    for blk in range(b0, b1):
         block(
             blk * bsize, min(nb, (blk + 1) * bsize), ax, bx, cx, ay, by, cy, gains, ctrl,
             pc, csettings, h, t, rx, ry, sn, cs, tw, gain_sched, drive, noise, mode, targets,
