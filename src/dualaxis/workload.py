@@ -153,8 +153,9 @@ class Workload:
 
 def describe(w: Workload) -> str:
     """``3.0e+04 samples x 1.75e+04 candidates: about 26 s, 3.4 MB``."""
+    who = "1 candidate" if w.candidates == 1 else f"{w.candidates:.3g} candidates"
     return (
-        f"{w.samples:.3g} samples × {w.candidates:.3g} candidates: "
+        f"{w.samples:.3g} samples × {who}: "
         f"about {human_seconds(w.seconds)}, {human_bytes(w.memory)}"
     )
 
