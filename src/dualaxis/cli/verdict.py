@@ -115,12 +115,16 @@ def certificate_line(system: Any, cert: Any, certificate: str = "paper") -> list
 
 def contour_line(system: Any, metrics: Any) -> Line:
     c = metrics.contour
-    units = {_unit(system, s) for s in ("x", "y")}
-    u = units.pop() if len(units) == 1 else "-units"
+    units = sorted({_unit(system, s) for s in ("x", "y")})
+    mx, iae = float(c["max"][0]), float(c["iae"][0])
+    if len(units) == 1:
+        u = units[0]
+        return None, f"contour error (Eq. 1): max {si(mx, u, 3)}, IAE {si(iae, u, 3)}·s"
+    mixed = " and ".join(units)  # the polisher: phi in rad beside X in m
     return (
         None,
-        f"contour error (Eq. 1): max {si(float(c['max'][0]), u, 3)}, "
-        f"IAE {si(float(c['iae'][0]), u, 3)}·s",
+        f"contour error (Eq. 1, {mixed} mixed, SI): max {fmt(mx, digits=3)}, "
+        f"IAE {fmt(iae, digits=3)} ·s",
     )
 
 
