@@ -35,12 +35,14 @@ __all__ = [
     "samples",
 ]
 
-#: Memory per sample of the sampled reference and the kernel's inputs (12 float64 arrays
-#: at the peak, measured with ``tracemalloc``; rounded up).
-BYTES_PER_SAMPLE = 112
+#: Memory per sample of the sampled reference and the kernel's inputs (9 float64 arrays
+#: at the peak, measured with ``tracemalloc``).
+BYTES_PER_SAMPLE = 72
 #: Memory per sample and candidate of kept time series (8 kernel outputs plus what the
-#: metrics and the true contour error compute from them).
-SERIES_BYTES = 200
+#: metrics, the drive effort and the true contour error compute from them). With the
+#: reference: 182 B per sample, against 145 B measured (``evaluate`` of 2e7 samples:
+#: 2.9 GB peak resident).
+SERIES_BYTES = 110
 #: Candidate-steps per second assumed for a batch of candidates (population) and for a
 #: single candidate (no batching to amortise the per-sample cost, and the metrics and
 #: drive effort computed from the kept series) on the compiled kernel; measured on a busy
