@@ -20,13 +20,15 @@ __all__ = ["angle_weights", "frozen_angles", "paper_conditions", "safe_mul"]
 
 def safe_mul(*xs) -> np.ndarray:
     """Product with ``0 * inf = 0``: a channel with an exactly zero weight carries nothing."""
-    out = np.ones(np.broadcast_shapes(*(np.shape(x) for x in xs)))
-    zero = np.zeros(out.shape, bool)
-    for x in xs:
-        x = np.asarray(x, dtype=float)
-        zero |= x == 0
-        with np.errstate(invalid="ignore"):
-            out = out * x
+    arrays = [np.asarray(x, dtype=float) for x in xs]
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    # ((x0 * x1) * x2) ...: the same products as from 1.0 (1.0 * x0 is x0 exactly).
+    out = np.broadcast_to(arrays[0], shape)
+    zero = arrays[0] == 0
+    with np.errstate(invalid="ignore", over="ignore"):
+        for a in arrays[1:]:
+            out = out * a
+            zero = zero | (a == 0)
     return np.where(zero, 0.0, out)
 
 

@@ -123,12 +123,19 @@ def _pack(
     return ref, kernel_for(stage, comp.kind), args
 
 
+#: Smallest block worth a thread of its own: below it the per-sample cost of a block
+#: (~0.2 us) outweighs what a second thread gains.
+MIN_BLOCK = 8
+
+
 def block_size(nb: int, threads: int) -> int:
     """Candidates per block: at most ``MAX_BLOCK``, and as many blocks as a multiple of the
     thread count, so that the threads get equal work (700 candidates on 2 threads: 12
-    blocks of 59). Each block pays a fixed cost per sample (the stages' bookkeeping),
-    which large blocks amortise; results do not depend on the block size."""
-    n_blocks = max(1, -(-nb // MAX_BLOCK))
+    blocks of 59); a small batch is split over the threads down to ``MIN_BLOCK``
+    candidates a block (16 on 2 threads: 2 blocks of 8). Each block pays a fixed cost
+    per sample (the stages' bookkeeping), which large blocks amortise; results do not
+    depend on the block size."""
+    n_blocks = max(1, -(-nb // MAX_BLOCK), min(threads, nb // MIN_BLOCK))
     if n_blocks >= threads:
         n_blocks = -(-n_blocks // threads) * threads
     return max(1, -(-nb // n_blocks))

@@ -30,8 +30,13 @@ N_RAW = 2 * _AXIS_N + 6
 # Settings of the metrics pass, as in dualaxis.metrics.step_info's defaults.
 _RISE_LO, _RISE_HI, _BAND = 0.1, 0.9, 0.02
 
-# Rows of the per-axis step-metric state ``ma[axis]``.
-_M_RPREV, _M_LO, _M_HI, _M_LAST, _M_DLAST, _M_DNEXT, _M_TLO, _M_THI, _M_RMAX = range(9)
+# Rows of the per-axis step-metric state ``ma[axis]``: ``r`` of the current and the
+# previous sample alternate between ``_M_R0`` and ``_M_R0 + 1``; ``_M_PENDING`` (column
+# 0) counts the candidates that have not reached 90 % yet.
+_M_LO, _M_HI, _M_LAST, _M_DLAST, _M_DNEXT, _M_TLO, _M_THI, _M_RMAX = range(8)
+_M_R0 = 8  # and 9
+_M_PENDING = 10
+_M_ROWS = 11
 # Rows of the accumulator array ``acc``.
 (_SINT_X, _SINT_Y, _SINT_XY, _SEMAX, _SINT_E2, _SIAE, _PKX, _PKX_T, _PKY, _PKY_T, _XP, _YP) = range(
     12
@@ -64,8 +69,8 @@ def _settling(t0, t_last, t_next, last, final, d0, d1):
 
 @_inline
 def metrics_init(n):
-    """The block's metric state: ``(ma (2, 9, n), acc (12, n))``."""
-    ma = np.zeros((2, 9, n))
+    """The block's metric state: ``(ma (2, 11, n), acc (12, n))``."""
+    ma = np.zeros((2, _M_ROWS, n))
     acc = np.zeros((_N_ACC, n))
     for a in range(2):
         for j in range(n):
@@ -73,6 +78,7 @@ def metrics_init(n):
             ma[a, _M_TLO, j] = np.inf
             ma[a, _M_THI, j] = np.inf
             ma[a, _M_RMAX, j] = -np.inf
+        ma[a, _M_PENDING, 0] = n
     for j in range(n):
         for row in (_PKX, _PKY, _SEMAX):
             acc[row, j] = -np.inf
@@ -82,34 +88,43 @@ def metrics_init(n):
 @_inline
 def metrics_step(ma, acc, k, nk, tk, tkm1, wt, yx, yy, eps, tx, ty, do_x, do_y, n):
     """Accumulate sample ``k`` (time ``tk``, trapezoid weight ``wt``) of the block."""
+    kf = float(k)
     for a in range(2):
         if not (do_x if a == 0 else do_y):
             continue
         tg = tx if a == 0 else ty
         ya = yx if a == 0 else yy
+        # r of this sample and of the previous one alternate between two rows.
+        rcur = ma[a, _M_R0 + (k & 1)]
+        rold = ma[a, _M_R0 + 1 - (k & 1)]
+        rmax, last = ma[a, _M_RMAX], ma[a, _M_LAST]
+        dlast, dnext = ma[a, _M_DLAST], ma[a, _M_DNEXT]
         for j in range(n):
-            # Step metrics on r = y / yfinal as metrics.step_info; state is stored only
-            # when it changes (the branches are rarely taken).
+            # r = y / yfinal as metrics.step_info; its running maximum (from -inf, with
+            # a sticky NaN as np.max); the last exit from the band |r - 1| < 2 % (NaN
+            # counts as outside). Selects, not branches: this pass vectorises.
             r = ya[j] / tg
-            rprev = ma[a, _M_RPREV, j]
-            ma[a, _M_RPREV, j] = r
-            rm = ma[a, _M_RMAX, j]
-            if rm == rm and not (r <= rm):  # from -inf; sticky NaN as np.max
-                ma[a, _M_RMAX, j] = r
-            # First reaching of 10 % / 90 %, interpolated as metrics._crossing.
-            if ma[a, _M_LO, j] == 0.0 and r >= _RISE_LO:
-                ma[a, _M_LO, j] = 1.0
-                ma[a, _M_TLO, j] = _crossing(k, _RISE_LO, rprev, r, tkm1, tk)
-            if ma[a, _M_HI, j] == 0.0 and r >= _RISE_HI:
-                ma[a, _M_HI, j] = 1.0
-                ma[a, _M_THI, j] = _crossing(k, _RISE_HI, rprev, r, tkm1, tk)
-            # Last exit from the band |r - 1| < 2 % (NaN counts as outside).
+            rcur[j] = r
+            rm = rmax[j]
+            rmax[j] = r if (rm == rm) & (not (r <= rm)) else rm
             dev = r - 1.0
-            if not (abs(dev) < _BAND):
-                ma[a, _M_LAST, j] = k
-                ma[a, _M_DLAST, j] = dev
-            elif ma[a, _M_LAST, j] == k - 1:
-                ma[a, _M_DNEXT, j] = dev
+            outside = not (abs(dev) < _BAND)
+            lj = last[j]
+            last[j] = kf if outside else lj
+            dlast[j] = dev if outside else dlast[j]
+            dnext[j] = dev if (not outside) & (lj == kf - 1.0) else dnext[j]
+        if ma[a, _M_PENDING, 0] > 0.0:
+            # First reaching of 10 % / 90 %, interpolated as metrics._crossing; skipped
+            # once every candidate of the block has reached 90 %.
+            for j in range(n):
+                r = rcur[j]
+                if ma[a, _M_LO, j] == 0.0 and r >= _RISE_LO:
+                    ma[a, _M_LO, j] = 1.0
+                    ma[a, _M_TLO, j] = _crossing(k, _RISE_LO, rold[j], r, tkm1, tk)
+                if ma[a, _M_HI, j] == 0.0 and r >= _RISE_HI:
+                    ma[a, _M_HI, j] = 1.0
+                    ma[a, _M_THI, j] = _crossing(k, _RISE_HI, rold[j], r, tkm1, tk)
+                    ma[a, _M_PENDING, 0] -= 1.0
     for j in range(n):
         # Peaks with a sticky NaN, as np.max / np.argmax (the first NaN wins); they
         # start at -inf.
