@@ -876,7 +876,7 @@ def test_paper_screen_gives_the_certificates_verdicts(deg, platform, proofs, mon
     from dualaxis.stability.screen import paper_screen
 
     if not proofs:
-        monkeypatch.setattr(screen, "_bounded_on_circle", lambda n, d, u, need: ~need)
+        monkeypatch.setattr(screen, "_PROVE", False)
 
     rng = np.random.default_rng(int(deg) + 100)
     if platform == "third-order":

@@ -41,11 +41,11 @@ from numba import njit
 from ..system import DualAxisSystem
 from .domains import MIN_DECAY
 from .hinf import hinf_in_variable, magnitude_at
-from .loops import AxisLoop, axis_loops
-from .nominal import RootSummary, loop_summary, summarise_roots
-from .polynomials import cancel_origin, degree, polynomial_roots, roots_to_s
-from .small_gain import angle_weights, paper_conditions, safe_mul
-from .sweep import grid_range, grid_size
+from .loops import axis_loops
+from .nominal import RootSummary, summarise_roots
+from .polynomials import cancel_origin, degree, polynomial_roots, roots_to_s, taylor_shift
+from .small_gain import angle_weights, paper_conditions
+from .sweep import grid_size
 
 __all__ = ["paper_screen"]
 
@@ -56,6 +56,9 @@ _MARGIN = 1e-7
 #: Subdivision limits of the positivity proof (depth of bisection, intervals in all).
 _MAX_DEPTH, _MAX_INTERVALS = 60, 4000
 _EPS = float(np.finfo(float).eps)
+#: Whether to try the upper-bound proofs (the tests switch them off to check the
+#: full-sweep path on every candidate).
+_PROVE = True
 
 
 # --------------------------------------------------------------------------- compiled
@@ -248,43 +251,199 @@ def _bounded_on_circle(num, den, bound, need):  # pragma: no cover - compiled
     return out
 
 
+@njit(cache=True, nogil=True)
+def _polymul_into(a, b, out):  # pragma: no cover - compiled
+    """``polynomials.polymul`` of two rows, the same products summed in the same order."""
+    if a.shape[0] > b.shape[0]:
+        a, b = b, a
+    for k in range(out.shape[0]):
+        out[k] = 0.0
+    for i in range(a.shape[0]):
+        ai = a[i]
+        for j in range(b.shape[0]):
+            out[i + j] += ai * b[j]
+
+
+@njit(cache=True, nogil=True)
+def _degree(p):  # pragma: no cover - compiled
+    """``polynomials.degree`` of one row (``-1`` for the zero polynomial)."""
+    for i in range(p.shape[0]):
+        if p[i] != 0.0:
+            return p.shape[0] - 1 - i
+    return -1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _pid_loops(g, col, pn, pd, a1, h, length):  # pragma: no cover - compiled
+    """Discrete axis loops of ``loops.axis_loop`` for the PID gains ``g[:, col:col+3]``:
+    ``(char, h_num, well_posed, ok)``, the same values as the numpy construction.
+    ``ok`` is false if a gain makes ``controller_polynomials`` cancel a factor (no
+    integral action): the caller then takes the general path."""
+    nb = g.shape[0]
+    char = np.zeros((nb, length))
+    hnum = np.zeros((nb, length))
+    wp = np.zeros(nb, np.bool_)
+    cn, cd = np.empty(3), np.empty(3)
+    t1 = np.empty(pd.shape[0] + 2)
+    t2 = np.empty(pn.shape[0] + 2)
+    t3 = np.empty(pn.shape[0] + 2)
+    for b in range(nb):
+        kp, ki, kd = g[b, col], g[b, col + 1], g[b, col + 2]
+        # loops._pid_delta, term by term.
+        cn[0] = kp * a1 + ki * h * a1 + kd
+        cn[1] = kp * h + ki * h * (a1 + h)
+        cn[2] = ki * h * h
+        cd[0], cd[1], cd[2] = a1 * 1.0, h * 1.0, 0.0 * 1.0
+        if cn[2] == 0.0:
+            return char, hnum, wp, False
+        _polymul_into(pd, cd, t1)
+        _polymul_into(pn, cn, t2)
+        _polymul_into(pn, cd, t3)
+        o1, o2, o3 = length - t1.shape[0], length - t2.shape[0], length - t3.shape[0]
+        for k in range(length):
+            u = t1[k - o1] if k >= o1 else 0.0
+            v = t2[k - o2] if k >= o2 else 0.0
+            char[b, k] = u + v  # polyadd: both padded, then added
+            if k >= o3:
+                hnum[b, k] = t3[k - o3]
+        wp[b] = _degree(char[b]) == _degree(t1)  # AxisLoop.well_posed
+        if not (char[b, length - 1] != 0.0 or hnum[b, length - 1] != 0.0):
+            # cancel_origin of (h_num, char) would divide: the general path does it.
+            return char, hnum, wp, False
+    return char, hnum, wp, True
+
+
+@njit(cache=True, nogil=True)
+def _sweep_lo(fmag, hi):  # pragma: no cover - compiled
+    """``sweep.grid_range``'s lower end (discrete) from the feature magnitudes."""
+    nb = fmag.shape[0]
+    lo = np.empty(nb)
+    for b in range(nb):
+        small = np.inf
+        for r in range(fmag.shape[1]):
+            m = fmag[b, r]
+            if np.isfinite(m) and m > 0.0 and m < small:
+                small = m
+        if not np.isfinite(small):
+            small = 1.0
+        x = small / 1e3
+        lo_b, hi_b = hi[b] * 1e-15, hi[b] * 1e-3
+        x = x if x > lo_b else lo_b  # np.clip = minimum(maximum(x, lo), hi)
+        lo[b] = x if x < hi_b else hi_b
+    return lo
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _smul3(a, b, c):  # pragma: no cover - compiled
+    """``small_gain.safe_mul(a, b, c)`` of scalars."""
+    if a == 0.0 or b == 0.0 or c == 0.0:
+        return 0.0
+    return a * b * c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _conditions(g, sx2, sy2, cross, hx, hy):  # pragma: no cover - compiled
+    """``small_gain.paper_conditions`` of scalars (the same operations): ``g1, g2, g3``."""
+    g1 = _smul3(g, sx2, hx)
+    g2 = _smul3(g, sy2, hy)
+    a2x = _smul3(g, cross, hx) / (1.0 - g1)
+    a2y = _smul3(g, cross, hy) / (1.0 - g2)
+    if g1 < 1.0 and g2 < 1.0:
+        g3 = 0.0 if (a2x == 0.0 or a2y == 0.0) else a2x * a2y
+    else:
+        g3 = np.inf
+    return g1, g2, g3
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _decide(
+    gamma, lx, ly, zx, zy, sx2, sy2, cross, numx, denx, numy, deny, prove
+):  # pragma: no cover
+    """Per candidate: 0 rejected by the lower bounds ``lx, ly``; 1 accepted (proved
+    upper bounds); 2 undecided (the full sweep decides)."""
+    nb = gamma.shape[0]
+    status = np.zeros(nb, np.int8)
+    ux, uy = np.empty(nb), np.empty(nb)
+    needx, needy = np.zeros(nb, np.bool_), np.zeros(nb, np.bool_)
+    for b in range(nb):
+        g = gamma[b]
+        g1, g2, g3 = _conditions(g, sx2, sy2, cross, lx[b], ly[b])
+        if not (g1 < 1.0 and g2 < 1.0 and g3 < 1.0):
+            continue  # rejected: the full norms are at least these
+        status[b] = 2
+        # U = s L with the largest s at which the conditions hold (module docstring).
+        a = _smul3(g, sx2, lx[b])
+        bb = _smul3(g, sy2, ly[b])
+        zero = g == 0.0 or cross == 0.0 or lx[b] == 0.0 or ly[b] == 0.0
+        c = 0.0 if zero else g * g * cross * cross * lx[b] * ly[b]
+        den = (a + bb) + np.sqrt((a - bb) * (a - bb) + 4.0 * c)
+        s = np.inf if den == 0.0 else 2.0 / den / (1.0 + 10 * _MARGIN)
+        if not s > 1.0:
+            continue
+        ux[b] = np.inf if np.isinf(s) else s * lx[b]
+        uy[b] = np.inf if np.isinf(s) else s * ly[b]
+        c1, c2, c3 = _conditions(g, sx2, sy2, cross, ux[b] * (1 + _MARGIN), uy[b] * (1 + _MARGIN))
+        if not (c1 < 1.0 and c2 < 1.0 and c3 < 1.0):
+            continue
+        # An axis the conditions do not depend on needs no proof.
+        needx[b] = g != 0.0 and (sx2 != 0.0 or cross != 0.0) and not zx[b]
+        needy[b] = g != 0.0 and (sy2 != 0.0 or cross != 0.0) and not zy[b]
+        status[b] = 3 if prove else 2  # to prove
+    todo = np.flatnonzero(status == 3)
+    if todo.size:
+        px = _bounded_on_circle(numx[todo], denx[todo], ux[todo], needx[todo])
+        py = _bounded_on_circle(numy[todo], deny[todo], uy[todo], needy[todo] & px)
+        for i in range(todo.size):
+            status[todo[i]] = 1 if (px[i] and py[i]) else 2
+    return status
+
+
 # --------------------------------------------------------------------------- numpy side
 
 
-#: Roots of recently seen axis numerators (the same few rows, generation after generation).
+#: s-equivalent roots of recently seen axis numerators (the same few rows, generation
+#: after generation).
 _ZEROS: dict[bytes, np.ndarray] = {}
+_LIN = np.linspace(0.0, 1.0, COARSE_POINTS)
 
 
-def _zeros(num: np.ndarray) -> np.ndarray:
-    """Roots of the rows of ``num``. The axis numerator ``Np Dc`` does not depend on the
-    gains, so usually every row is the same: its roots are computed (or looked up) once,
-    which gives the same values as computing them row by row."""
+def _zeros_s(num: np.ndarray, h: float) -> np.ndarray:
+    """s-equivalent roots of the rows of ``num``. The axis numerator ``Np Dc`` does not
+    depend on the gains, so usually every row is the same: its roots are computed (or
+    looked up) once, which gives the same values as computing them row by row."""
     if num.shape[0] > 0 and np.array_equal(num, np.broadcast_to(num[:1], num.shape)):
-        key = num[:1].tobytes()
+        key = num[:1].tobytes() + np.float64(h).tobytes()
         r = _ZEROS.get(key)
         if r is None:
             if len(_ZEROS) > 64:
                 _ZEROS.clear()
-            r = _ZEROS[key] = polynomial_roots(num[:1])[0]
+            r = _ZEROS[key] = roots_to_s(polynomial_roots(num[:1])[0], "w", h)
         return np.broadcast_to(r, (num.shape[0], r.shape[1]))
-    return polynomial_roots(num)[0]
+    return roots_to_s(polynomial_roots(num)[0], "w", h)
 
 
 class _Axis:
     """One axis's loop on the rows being certified, and its coarse lower bound."""
 
     def __init__(
-        self, loop: AxisLoop, summary: tuple[RootSummary, np.ndarray], h: float, md: float
+        self,
+        h_num: np.ndarray,
+        char: np.ndarray,
+        summary: tuple[RootSummary, np.ndarray],
+        h: float,
+        md: float,
     ):
-        num, den = cancel_origin(loop.h_num, loop.char, "discrete")
-        if not np.array_equal(den, loop.char):
-            summary = summarise_roots(den, "w", h, md)
+        self.raw = (h_num, char)  # as certify passes them to hinf_in_variable
+        num, den = h_num, char
+        if np.any((h_num[:, -1] == 0) & (char[:, -1] == 0)):
+            num, den = cancel_origin(h_num, char, "discrete")
+            if not np.array_equal(den, char):
+                summary = summarise_roots(den, "w", h, md)
         stats, poles = summary
-        features = np.concatenate([poles, roots_to_s(_zeros(num), "w", h)], axis=1)
+        features = np.concatenate([poles, _zeros_s(num, h)], axis=1)
         dn, dd = degree(num), degree(den)
         ok = stats.stable & (dd >= 0)
         self.num, self.den, self.h = num, den, h
-        self.raw = (loop.h_num, loop.char)  # as certify passes them to hinf_in_variable
         self.zero = ok & (dn < 0)  # exactly zero numerator: norm 0
         self.swept = ok & ~self.zero  # the rows hinf_in_variable sweeps
         self.lower = np.full(num.shape[0], np.inf)
@@ -292,17 +451,21 @@ class _Axis:
         self.lo = np.full(num.shape[0], np.nan)
         rows = np.flatnonzero(self.swept)
         if rows.size:
-            f = features[rows]
-            lo, hi = grid_range(f, "discrete", h)
+            every = rows.size == num.shape[0]
+            f = features if every else features[rows]
+            fmag = np.abs(f)
+            hi = np.full(rows.size, math.pi / h)
+            lo = _sweep_lo(fmag, hi)
             self.lo[rows] = lo
-            base = lo[:, None] * (hi / lo)[:, None] ** np.linspace(0.0, 1.0, COARSE_POINTS)[None, :]
+            # The coarse grid of sweep._grid (n_grid = 24): numpy's power, as there.
+            base = lo[:, None] * (hi / lo)[:, None] ** _LIN[None, :]
             self.lower[rows] = _coarse_max(
-                num[rows],
-                den[rows],
+                num if every else num[rows],
+                den if every else den[rows],
                 base,
                 np.ascontiguousarray(f.real),
                 np.ascontiguousarray(f.imag),
-                np.ascontiguousarray(np.abs(f)),
+                fmag,
                 hi,
                 float(h),
             )
@@ -318,27 +481,69 @@ class _Axis:
         return hinf_in_variable(num[rows], den[rows], "w", self.h, md, n_grid=n)[0]
 
 
-def _subset(loop: AxisLoop, rows: np.ndarray) -> AxisLoop:
-    return AxisLoop(
-        loop.domain,
-        loop.sample_time,
-        loop.variable,
-        loop.plant_num,
-        loop.plant_den,
-        loop.ctrl_num[rows],
-        loop.ctrl_den[rows],
-        loop.char[rows],
-        loop.h_num[rows],
-    )
+#: The plants of recently seen systems in ``w = z - 1`` (``loops.axis_loop``'s).
+_PLANTS: dict[int, tuple[Any, tuple]] = {}
+
+
+def _plants_w(system: DualAxisSystem) -> tuple:
+    got = _PLANTS.get(id(system))
+    if got is not None and got[0] is system:
+        return got[1]
+    out = []
+    for dp, st in (
+        (system.discrete_x, system.controller_x),
+        (system.discrete_y, system.controller_y),
+    ):
+        pn = taylor_shift(np.asarray(dp.num_z, dtype=float)[None, :], 1.0)[0]
+        pd = taylor_shift(np.asarray(dp.den_z, dtype=float)[None, :], 1.0)[0]
+        n = st.derivative_filter
+        a1 = (0.0 if math.isinf(n) else 1.0 / n) + system.sample_time
+        out.append((np.ascontiguousarray(pn), np.ascontiguousarray(pd), a1))
+    if len(_PLANTS) > 16:
+        _PLANTS.clear()
+    _PLANTS[id(system)] = (system, tuple(out))
+    return tuple(out)
+
+
+def _loops(
+    system: DualAxisSystem, p: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(h_num, char, well_posed)`` of the X and Y discrete axis loops: compiled, or
+    ``loops.axis_loops`` where a gain makes the PID cancel a factor."""
+    h = float(system.sample_time)
+    out = []
+    for col, (pn, pd, a1) in zip((0, 3), _plants_w(system), strict=True):
+        length = max(pd.shape[0], pn.shape[0]) + 2
+        char, hnum, wp, ok = _pid_loops(p, col, pn, pd, a1, h, length)
+        if not ok:
+            lx, ly = axis_loops(system, p, "discrete")
+            return [(lp.h_num, lp.char, lp.well_posed()) for lp in (lx, ly)]
+        out.append((hnum, char, wp))
+    return out
+
+
+def _summaries(loops: list, h: float, md: float) -> list[tuple[RootSummary, np.ndarray]]:
+    """``nominal.loop_summary`` of both axes; in one call when the shapes agree (every
+    value is computed per row, so stacking changes nothing)."""
+    (_, cx, wx), (_, cy, wy) = loops
+    if cx.shape != cy.shape:
+        return [summarise_roots(c, "w", h, md, w) for _, c, w in loops]
+    st, rs = summarise_roots(np.concatenate([cx, cy]), "w", h, md, np.concatenate([wx, wy]))
+    nb = cx.shape[0]
+    halves = []
+    for sl in (slice(0, nb), slice(nb, 2 * nb)):
+        halves.append(
+            (RootSummary(st.stable[sl], st.spectral[sl], st.growth_rate[sl], st.roots[sl]), rs[sl])
+        )
+    return halves
 
 
 def _subset_summary(
     s: tuple[RootSummary, np.ndarray], rows: np.ndarray
 ) -> tuple[RootSummary, np.ndarray]:
     r, poles = s
-    return RootSummary(r.stable[rows], r.spectral[rows], r.growth_rate[rows], r.roots[rows]), poles[
-        rows
-    ]
+    sub = RootSummary(r.stable[rows], r.spectral[rows], r.growth_rate[rows], r.roots[rows])
+    return sub, poles[rows]
 
 
 def paper_screen(
@@ -359,8 +564,8 @@ def paper_screen(
     p = system.check_params(params)
     nb = p.shape[0]
     h = system.sample_time
-    lx, ly = axis_loops(system, p, "discrete")
-    sumx, sumy = loop_summary(lx, min_decay), loop_summary(ly, min_decay)
+    loops = _loops(system, p)
+    sumx, sumy = _summaries(loops, h, min_decay)
     nominal = sumx[0].stable & sumy[0].stable
     certified = np.zeros(nb, dtype=bool)
     rows = np.flatnonzero(nominal)
@@ -374,45 +579,28 @@ def paper_screen(
         return nominal, certified
 
     sx2, sy2, cross, _ = angle_weights(theta)
-    pc = p[rows, 6:]
+    every = rows.size == nb
+    pc = p[:, 6:] if every else p[rows, 6:]
     ncc, dcc = comp.linear_map(pc, "discrete", h)
-    gamma = comp.eps_gain(pc, (ncc, dcc), "discrete", h, min_decay)
-    ax = _Axis(_subset(lx, rows), _subset_summary(sumx, rows), h, min_decay)
-    ay = _Axis(_subset(ly, rows), _subset_summary(sumy, rows), h, min_decay)
-    lb = paper_conditions(gamma, sx2, sy2, cross, ax.lower, ay.lower)
-    live = np.flatnonzero((lb[0] < 1) & (lb[1] < 1) & (lb[2] < 1))
-    if live.size == 0:
-        return nominal, certified
-    ok = np.zeros(rows.size, dtype=bool)
-
-    # Upper bounds U = s L with the largest s at which the conditions hold:
-    # a s < 1, b s < 1 and c s^2 < (1 - a s)(1 - b s), i.e. s < 2/(a + b + sqrt((a-b)^2 + 4c)).
-    g, lxl, lyl = gamma[live], ax.lower[live], ay.lower[live]
-    with np.errstate(all="ignore"):
-        a = safe_mul(g, sx2, lxl)
-        b = safe_mul(g, sy2, lyl)
-        c = safe_mul(g, g, cross, cross, lxl, lyl)
-        s = 2.0 / ((a + b) + np.sqrt((a - b) ** 2 + 4.0 * c)) / (1.0 + 10 * _MARGIN)
-        ux = np.where(np.isinf(s), np.inf, s * lxl)
-        uy = np.where(np.isinf(s), np.inf, s * lyl)
-        chk = paper_conditions(g, sx2, sy2, cross, ux * (1 + _MARGIN), uy * (1 + _MARGIN))
-    valid = (chk[0] < 1) & (chk[1] < 1) & (chk[2] < 1) & (s > 1)
-    # An axis the conditions do not depend on (zero weight or gain, or a zero norm) needs
-    # no proof.
-    need_x = (g != 0) & ((sx2 != 0) | (cross != 0)) & ~ax.zero[live]
-    need_y = (g != 0) & ((sy2 != 0) | (cross != 0)) & ~ay.zero[live]
-    proved = valid.copy()
-    t = np.flatnonzero(valid)
-    if t.size:
-        lr = live[t]
-        px = _bounded_on_circle(ax.num[lr], ax.den[lr], ux[t], need_x[t])
-        py = _bounded_on_circle(ay.num[lr], ay.den[lr], uy[t], need_y[t] & px)
-        proved[t] = px & py
-    ok[live[proved]] = True
-
-    rest = live[~proved]
+    gamma = np.ascontiguousarray(comp.eps_gain(pc, (ncc, dcc), "discrete", h, min_decay), float)
+    axes = []
+    for (hnum, char, _), summ in zip(loops, (sumx, sumy), strict=True):
+        if every:
+            axes.append(_Axis(hnum, char, summ, h, min_decay))
+        else:
+            axes.append(_Axis(hnum[rows], char[rows], _subset_summary(summ, rows), h, min_decay))
+    ax, ay = axes
+    # 0: rejected by the lower bounds; 1: accepted by proved upper bounds; 2: undecided.
+    status = _decide(
+        gamma, ax.lower, ay.lower, ax.zero, ay.zero, float(sx2), float(sy2), float(cross),
+        ax.num, ax.den, ay.num, ay.den, _PROVE,
+    )  # fmt: skip
+    ok = status == 1
+    rest = np.flatnonzero(status == 2)
     if rest.size:
-        # The certificate's own full sweep, on the grid it would build for all live rows.
+        # The certificate's own full sweep, on the grid it would build for all the rows
+        # that passed the lower bounds.
+        live = np.flatnonzero(status != 0)
         hx = ax.full_norm(rest, live, min_decay)
         hy = ay.full_norm(rest, live, min_decay)
         g1, g2, g3 = paper_conditions(gamma[rest], sx2, sy2, cross, hx, hy)
