@@ -98,6 +98,24 @@ def test_zoh_without_scipy_signal_is_scipys_bit_for_bit():
                 assert np.array_equal(np.asarray(ours), np.asarray(ref))
 
 
+def test_realization_is_scipys_tf2ss_bit_for_bit():
+    """The continuous realisation the friction sub-steps use is scipy.signal.tf2ss's, so
+    its state coordinates are discretize's."""
+    from scipy import signal
+
+    from dualaxis.plants import Plant, realization
+    from dualaxis.platforms import PRESETS, get_platform
+
+    plants = []
+    for name in PRESETS:
+        plat = get_platform(name)
+        plants += [plat.plant_x, plat.plant_y]
+    plants.append(Plant((3.0, 1.0), (1.0, 4.0, 9.0, 2.0), "lead"))
+    for plant in plants:
+        for ours, ref in zip(realization(plant), signal.tf2ss(plant.num, plant.den), strict=True):
+            assert np.array_equal(ours, ref)
+
+
 def test_metrics_trapezoid_is_scipys_bit_for_bit():
     from scipy.integrate import trapezoid
 

@@ -26,6 +26,7 @@ __all__ = [
     "Mechanics",
     "Plant",
     "discretize",
+    "realization",
 ]
 
 
@@ -232,23 +233,20 @@ class DiscretePlant:
         return self.A.shape[0]
 
 
-def _zoh(num, den, h: float) -> tuple:
-    """``scipy.signal``'s ``tf2ss``, ``cont2discrete(..., "zoh")`` and ``ss2tf`` of a strictly
-    proper SISO ``num/den``: ``(Ad, Bd, Cd, Dd, num_z, den_z)``, by the same operations
+def _tf2ss(num, den) -> tuple | None:
+    """``scipy.signal.tf2ss`` of a strictly proper SISO ``num/den`` by the same operations
     (so the same values) without importing ``scipy.signal``, which costs about half a
-    second of every command's start. Coefficients that scipy would trim or warn about
-    take scipy's own path."""
-    from scipy import linalg
-
+    second of every command's start; ``None`` for coefficients that scipy would trim or
+    warn about (the caller takes scipy's own path)."""
     b = np.atleast_1d(np.asarray(num))
     a = np.atleast_1d(np.asarray(den))
     if b.ndim != 1 or a.ndim != 1 or not np.any(a != 0):
-        return _zoh_scipy(num, den, h)
+        return None
     a = np.trim_zeros(a, "f")
     b, a = b / a[0], a / a[0]
     if b.size == 0 or np.all(np.abs(b[:1]) <= 1e-14) or b.size >= a.size or a.size < 2:
-        return _zoh_scipy(num, den, h)
-    # tf2ss: controller canonical form.
+        return None
+    # Controller canonical form.
     k = a.size
     nm = np.hstack((np.zeros((1, k - b.size), dtype=b.dtype), b[None, :]))
     d = np.atleast_2d(nm[:, 0])
@@ -256,6 +254,30 @@ def _zoh(num, den, h: float) -> tuple:
     B = np.eye(k - 1, 1)
     C = nm[:, 1:] - np.outer(nm[:, 0], a[1:])
     D = d.reshape((C.shape[0], B.shape[1]))
+    return A, B, C, D
+
+
+def realization(plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The continuous state-space ``(A, B, C, D)`` whose ZOH :func:`discretize` returns (the
+    same state coordinates): ``scipy.signal.tf2ss(plant.num, plant.den)``."""
+    abcd = _tf2ss(plant.num, plant.den)
+    if abcd is None:
+        from scipy import signal
+
+        abcd = signal.tf2ss(plant.num, plant.den)
+    return abcd
+
+
+def _zoh(num, den, h: float) -> tuple:
+    """``scipy.signal``'s ``tf2ss``, ``cont2discrete(..., "zoh")`` and ``ss2tf`` of a strictly
+    proper SISO ``num/den``: ``(Ad, Bd, Cd, Dd, num_z, den_z)``, by the same operations
+    (so the same values) without importing ``scipy.signal``."""
+    from scipy import linalg
+
+    abcd = _tf2ss(num, den)
+    if abcd is None:
+        return _zoh_scipy(num, den, h)
+    A, B, C, D = abcd
     # cont2discrete, zoh: the exponential of the augmented matrix.
     em_upper = np.hstack((A, B))
     em_lower = np.hstack((np.zeros((B.shape[1], A.shape[0])), np.zeros((B.shape[1], B.shape[1]))))

@@ -11,8 +11,6 @@ import pytest
 from typer.testing import CliRunner
 
 from dualaxis.cli import app
-from dualaxis.cli.contour import quantity
-from dualaxis.errors import DesignError
 
 DESIGN = """
 platform = "paper-xy"
@@ -152,13 +150,16 @@ def test_square_diamond_and_freeform_run(designs, tmp_path):
 @pytest.mark.parametrize(
     ("args", "msg"),
     [
-        (["--radius", "0mm"], "--radius must be positive"),
-        (["--radius", "-5mm"], "--radius must be positive"),
-        (["--radius", "50 parsec"], "is not a length"),
-        (["--feed", "0"], "--feed must be positive"),
-        (["--feed", "-2m/min"], "--feed must be positive"),
-        (["--feed", "fast"], "is not a speed"),
-        (["--accel", "0m/s^2"], "--accel must be positive"),
+        (["--radius", "0mm"], "--radius must be a positive, finite"),
+        (["--radius", "-5mm"], "--radius must be a positive, finite"),
+        (["--radius", "50 parsec"], "--radius: cannot read '50 parsec' as a length"),
+        (["--radius", "inf"], "--radius must be a positive, finite"),
+        (["--tolerance", "nan"], "--tolerance must be a positive, finite"),
+        (["--feed", "0"], "--feed must be a positive, finite"),
+        (["--feed", "-2m/min"], "--feed must be a positive, finite"),
+        (["--feed", "fast"], "--feed: cannot read 'fast' as a velocity"),
+        (["--feed", "2 m"], "--feed: '2 m' is a length, not a velocity"),
+        (["--accel", "0m/s^2"], "--accel must be a positive, finite"),
         (["--test", "triangle"], "--test 'triangle' is not one of"),
         (["--test", "gcode"], "needs the G-code FILE"),
         (["--file", "x.nc"], "--file is the G-code program of --test gcode"),
@@ -198,21 +199,6 @@ def test_bad_designs_and_files(designs, tmp_path):
     refused(run("contour", designs[0], "--out", foreign), "did not write")
     assert (foreign / "notes.txt").read_text() == "mine"
     refused(run("contour", designs[0], "--out", "/proc/dualaxis-cannot-write"), "cannot write")
-
-
-def test_quantity_reads_si_and_the_usual_units():
-    assert quantity("50mm", "length", "--radius") == pytest.approx(0.05)
-    assert quantity("0.05", "length", "--radius") == 0.05
-    assert quantity("12 um", "length", "--tolerance") == pytest.approx(12e-6)
-    assert quantity("2m/min", "speed", "--feed") == pytest.approx(2 / 60)
-    assert quantity("2 m/min", "speed", "--feed") == pytest.approx(2 / 60)
-    assert quantity("30mm/s", "speed", "--feed") == pytest.approx(0.03)
-    assert quantity("0.5m/s^2", "acceleration", "--accel") == 0.5
-    assert quantity("500mm/s2", "acceleration", "--accel") == pytest.approx(0.5)
-    with pytest.raises(DesignError, match="is not a speed"):
-        quantity("2 m", "speed", "--feed")
-    with pytest.raises(DesignError, match="not finite"):
-        quantity("1e999", "length", "--radius")
 
 
 def test_gcode_program_after_the_designs_or_with_file(designs, tmp_path):

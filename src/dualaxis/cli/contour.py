@@ -14,45 +14,14 @@ import typer
 
 from ..errors import DesignError
 from ..io.jsonio import dumps, finite_or_none
+from ..units import quantity
 from .options import JsonOpt, output_dir
 from .output import console, err_console, fail, fmt, literal, si
 
-__all__ = ["contour", "quantity"]
+__all__ = ["contour"]
 
 DEFAULT_FEED = "2m/min"
 DEFAULT_ACCEL = "0.5m/s^2"
-
-# TODO(units): replace by dualaxis.units.quantity once branch `units` is merged.
-_UNITS = {
-    "length": {"": 1.0, "m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "nm": 1e-9},
-    "speed": {"": 1.0, "m/s": 1.0, "mm/s": 1e-3, "m/min": 1 / 60, "mm/min": 1e-3 / 60},
-    "acceleration": {
-        "": 1.0,
-        "m/s^2": 1.0,
-        "m/s2": 1.0,
-        "m/s²": 1.0,
-        "mm/s^2": 1e-3,
-        "mm/s2": 1e-3,
-        "mm/s²": 1e-3,
-    },
-}
-_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S*)\s*$")
-
-
-def quantity(text: str, kind: str, what: str) -> float:
-    """``text`` (a plain SI number, or a number with a unit: ``50mm``, ``2 m/min``,
-    ``0.5m/s^2``) in SI units (m, m/s, m/s^2); a :class:`DesignError` naming ``what``
-    otherwise. A stand-in for ``dualaxis.units.quantity``."""
-    m = _NUMBER.match(text)
-    units = _UNITS[kind]
-    if m is None or m.group(2) not in units:
-        shown = ", ".join(u for u in units if u)
-        raise DesignError(f"{what} {text!r} is not a {kind}: give a number in SI or with {shown}")
-    v = float(m.group(1)) * units[m.group(2)]
-    if not math.isfinite(v):
-        raise DesignError(f"{what} {text!r} is not finite")
-    return v
-
 
 def _names(designs: list[Path]) -> list[str]:
     """A unique, file-name-safe label per design (its file stem)."""
@@ -333,7 +302,7 @@ def contour(
             raise DesignError("--file is the G-code program of --test gcode")
         if gfile is not None and not gfile.is_file():
             raise DesignError(f"G-code file {gfile} does not exist")
-        feeds = [quantity(f, "speed", "--feed") for f in (feed or [DEFAULT_FEED])]
+        feeds = [quantity(f, "velocity", "--feed") for f in (feed or [DEFAULT_FEED])]
         numbers = {
             "--accel": quantity(accel, "acceleration", "--accel"),
             "--radius": quantity(radius, "length", "--radius"),
@@ -341,8 +310,8 @@ def contour(
             "--tolerance": quantity(tolerance, "length", "--tolerance"),
         }
         for name, v in [*numbers.items(), *(("--feed", f) for f in feeds)]:
-            if not v > 0:
-                raise DesignError(f"{name} must be positive, got {v:g}")
+            if not (math.isfinite(v) and v > 0):
+                raise DesignError(f"{name} must be a positive, finite quantity, got {v:g}")
         check_output_dir(out_path, "contour")
         loaded = [load_design(p) for p in paths]
         plans = [

@@ -12,11 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from ..errors import DesignError
 from ..friction import FrictionModel
-from ..plants import Plant, discretize
+from ..plants import Plant, discretize, realization
 
 __all__ = ["AxisMechanics", "axis_mechanics", "input_gain"]
 
@@ -55,7 +54,7 @@ class AxisMechanics:
 
 def _continuous(plant: Plant) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # The same realisation (and state coordinates) as plants.discretize.
-    a, b, c, _ = signal.tf2ss(plant.num, plant.den)
+    a, b, c, _ = realization(plant)
     return a, np.ravel(b), np.ravel(c)
 
 
