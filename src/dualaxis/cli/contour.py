@@ -23,6 +23,7 @@ __all__ = ["contour"]
 DEFAULT_FEED = "2m/min"
 DEFAULT_ACCEL = "0.5m/s^2"
 
+
 def _names(designs: list[Path]) -> list[str]:
     """A unique, file-name-safe label per design (its file stem)."""
     out: list[str] = []
