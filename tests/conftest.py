@@ -6,6 +6,9 @@ pytest-xdist workers, every worker that meets a kind would compile it itself; co
 the kinds the suite uses once, one process per kind, before the workers start, leaves
 the workers only cache loads. Nothing here changes a result: a kind that was not warmed
 is compiled on first use, as before.
+
+Tests marked ``slow`` run first: pytest-xdist hands tests out in collection order, and a
+30 s test collected last keeps one worker busy while the other idles.
 """
 
 from __future__ import annotations
@@ -32,6 +35,10 @@ s = DualAxisSystem(p.plant_x, p.plant_y, 1e-3, p.controller(), p.controller(), c
 x = np.zeros((1, s.n_params)); x[0, :6] = [1e3, 1e3, 1.0, 1e3, 1e3, 1.0]
 metrics_compiled(s, x, StepScenario(15.0, 1e-3, 0.01))
 """
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)  # stable
 
 
 def pytest_configure(config) -> None:

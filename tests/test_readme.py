@@ -26,6 +26,9 @@ import dualaxis
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 
+#: Subprocesses of the installed command: long, so scheduled first (see conftest).
+pytestmark = pytest.mark.slow
+
 
 def _blocks(lang: str) -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)

@@ -27,6 +27,9 @@ import dualaxis
 #: 0.4-0.7 s on a busy 2-core machine; the margin is for a slower one.
 DEADLINE = 5.0
 
+#: Subprocesses of the installed command: long, so scheduled first (see conftest).
+pytestmark = pytest.mark.slow
+
 
 def _children(pid: int) -> list[int]:
     """Processes whose parent is ``pid`` (Linux ``/proc``)."""

@@ -93,6 +93,7 @@ def system_for(preset: str, form: str, h: float, compensator=None) -> DualAxisSy
     return DualAxisSystem(px, py, sample_time=h, controller_x=st, controller_y=st, **kw)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("form", sorted(FORMS))
 def test_table1_gains_x_axis(form):
     h, duration = TABLE1_X_RUNS[form]
@@ -105,6 +106,7 @@ def test_table1_gains_x_axis(form):
     assert_agrees(axis_step_metrics(result.t, result.x, 1.0), ref, f"Table 1 X {form}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("form", sorted(FORMS))
 def test_table1_gains_y_axis(form):
     h, duration = TABLE1_Y_RUNS[form]
@@ -117,6 +119,7 @@ def test_table1_gains_y_axis(form):
     assert_agrees(axis_step_metrics(result.t, result.y, 1.0), ref, f"Table 1 Y {form}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("form", sorted(FORMS))
 def test_case4_gains_both_axes(form):
     h, duration = CASE4_RUN

@@ -119,10 +119,13 @@ def block(
         if noise[0, k] != 0.0 or noise[1, k] != 0.0:
             sensing = True
             break
-    acting = False
+    # Typed bool from its first definition: starting from the constant False made numba
+    # compile the time loops twice (for Literal[bool](False) and for bool), ~40 % of a
+    # fresh machine's compile time.
+    acting = drive[0, 0] > 0.0 or drive[1, 0] > 0.0
     for a in range(2):
         dr = drive[a]
-        if dr[0] > 0.0 or dr[1] > -np.inf or dr[2] < np.inf or dr[3] < np.inf or dr[5] > 0:
+        if dr[1] > -np.inf or dr[2] < np.inf or dr[3] < np.inf or dr[5] > 0:
             acting = True
     mx = np.zeros(n) if sensing else yx
     my = np.zeros(n) if sensing else yy
