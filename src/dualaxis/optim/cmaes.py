@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import importlib
 import math
+import sys
+import warnings
+from types import ModuleType
 from typing import Any, ClassVar, Unpack
 
 import numpy as np
@@ -13,6 +17,40 @@ from .base import Optimizer, OptimizerOptions
 from .space import Bounds
 
 __all__ = ["CMAES"]
+
+#: Modules pycma imports at its own import time for features this class does not use:
+#: ``matplotlib.pyplot`` (``cma.s``, pycma's plots) and ``scipy.stats`` (``kendalltau``
+#: for ``cma.fitness_models``' surrogates). Together ~0.9 s of a ~1.1 s ``import cma`` on
+#: 2 cores, a quarter of a default tune. pycma guards both with ``except ImportError``.
+_UNUSED_BY_PYCMA = ("matplotlib", "matplotlib.pyplot", "scipy.stats")
+
+
+def _import_pycma() -> ModuleType:
+    """``import cma`` without the modules in ``_UNUSED_BY_PYCMA`` if they are not loaded yet.
+
+    A ``None`` entry in ``sys.modules`` makes an import of that name raise ImportError, which
+    pycma catches (falling back to no plots and a pure-Python ``kendalltau``; neither is on
+    the path :class:`CMAES` takes, so the results are the same bits). The entries are removed
+    right after, so later imports of matplotlib or scipy.stats by anyone work as usual. If a
+    future pycma imports either without a guard, pycma is imported the ordinary way.
+    """
+    if "cma" in sys.modules:
+        return sys.modules["cma"]
+    blocked = [m for m in _UNUSED_BY_PYCMA if m not in sys.modules]
+    for m in blocked:
+        sys.modules[m] = None  # type: ignore[assignment]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # cma.s: "Could not import matplotlib.pyplot"
+            return importlib.import_module("cma")
+    except ImportError:
+        for m in [m for m in sys.modules if m == "cma" or m.startswith("cma.")]:
+            del sys.modules[m]
+    finally:
+        for m in blocked:
+            if m in sys.modules and sys.modules[m] is None:
+                del sys.modules[m]
+    return importlib.import_module("cma")
 
 
 class CMAES(Optimizer):
@@ -74,7 +112,7 @@ class CMAES(Optimizer):
         inject: Any = None,
         **common: Unpack[OptimizerOptions],
     ) -> None:
-        import cma  # type: ignore[import-untyped]  # deferred: importing pycma costs ~0.3 s
+        cma = _import_pycma()  # deferred: importing pycma costs ~0.2 s even so
 
         super().__init__(bounds, **common)
         p = self.name

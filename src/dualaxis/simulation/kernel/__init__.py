@@ -175,18 +175,22 @@ def _pack_all(
     return ref, kernel_for(stage, comp.kind), args
 
 
-#: Smallest block worth a thread of its own: below it the per-sample cost of a block
-#: (~0.2 us) outweighs what a second thread gains.
-MIN_BLOCK = 8
+#: Smallest block worth a thread of its own. Below it, waking a pool thread (a futex and
+#: the GIL hand-over, 0.1-0.7 ms on a shared 2-CPU VM) and each block's fixed per-sample
+#: cost outweigh what a second thread gains: measured on the paper's neural problem
+#: (3,000 steps), median kernel call for 16 / 24 / 32 candidates 1.56 / 2.12 / 1.71 ms in
+#: two blocks, 1.34 / 1.58 / 1.18 ms in one; equal at 50. (It was 8; CMA-ES's batches of
+#: 9-50 are the calls this decides.)
+MIN_BLOCK = 24
 
 
 def block_size(nb: int, threads: int) -> int:
     """Candidates per block: at most ``MAX_BLOCK``, and as many blocks as a multiple of the
     thread count, so that the threads get equal work (700 candidates on 2 threads: 12
     blocks of 59); a small batch is split over the threads down to ``MIN_BLOCK``
-    candidates a block (16 on 2 threads: 2 blocks of 8). Each block pays a fixed cost
-    per sample (the stages' bookkeeping), which large blocks amortise; results do not
-    depend on the block size."""
+    candidates a block (48 on 2 threads: 2 blocks of 24; 16 stay one block). Each block
+    pays a fixed cost per sample (the stages' bookkeeping), which large blocks amortise;
+    results do not depend on the block size."""
     n_blocks = max(1, -(-nb // MAX_BLOCK), min(threads, nb // MIN_BLOCK))
     if n_blocks >= threads:
         n_blocks = -(-n_blocks // threads) * threads
