@@ -55,6 +55,20 @@ def test_console_script_is_declared_and_starts():
         assert cmd in p.stdout
 
 
+def test_python_dash_m_dualaxis_is_the_console_script():
+    src = str(Path(dualaxis.__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": src}
+    p = subprocess.run(
+        [sys.executable, "-m", "dualaxis", "certify", "--help"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert p.returncode == 0, p.stderr
+    assert "Usage: " in p.stdout and "certify" in p.stdout
+
+
 # That stdout carries only the JSON is checked on the README's `evaluate --json` command,
 # as a real process: tests/test_readme.py.
 
