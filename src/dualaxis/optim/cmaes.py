@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib
 import math
 import sys
+import threading
 import warnings
 from types import ModuleType
 from typing import Any, ClassVar, Unpack
@@ -23,6 +24,7 @@ __all__ = ["CMAES"]
 #: for ``cma.fitness_models``' surrogates). Together ~0.9 s of a ~1.1 s ``import cma`` on
 #: 2 cores, a quarter of a default tune. pycma guards both with ``except ImportError``.
 _UNUSED_BY_PYCMA = ("matplotlib", "matplotlib.pyplot", "scipy.stats")
+_IMPORT_LOCK = threading.Lock()
 
 
 def _import_pycma() -> ModuleType:
@@ -31,26 +33,28 @@ def _import_pycma() -> ModuleType:
     A ``None`` entry in ``sys.modules`` makes an import of that name raise ImportError, which
     pycma catches (falling back to no plots and a pure-Python ``kendalltau``; neither is on
     the path :class:`CMAES` takes, so the results are the same bits). The entries are removed
-    right after, so later imports of matplotlib or scipy.stats by anyone work as usual. If a
-    future pycma imports either without a guard, pycma is imported the ordinary way.
+    right after, so later imports of matplotlib or scipy.stats by anyone work as usual
+    (pycma's own ``cma.plot`` stays unavailable in that process). If a future pycma
+    imports either without a guard, pycma is imported the ordinary way.
     """
-    if "cma" in sys.modules:
-        return sys.modules["cma"]
-    blocked = [m for m in _UNUSED_BY_PYCMA if m not in sys.modules]
-    for m in blocked:
-        sys.modules[m] = None  # type: ignore[assignment]
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # cma.s: "Could not import matplotlib.pyplot"
-            return importlib.import_module("cma")
-    except ImportError:
-        for m in [m for m in sys.modules if m == "cma" or m.startswith("cma.")]:
-            del sys.modules[m]
-    finally:
+    with _IMPORT_LOCK:  # two threads must not block and unblock around each other
+        if "cma" in sys.modules:
+            return sys.modules["cma"]
+        blocked = [m for m in _UNUSED_BY_PYCMA if m not in sys.modules]
         for m in blocked:
-            if m in sys.modules and sys.modules[m] is None:
+            sys.modules[m] = None  # type: ignore[assignment]
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # cma.s: "Could not import matplotlib.pyplot"
+                return importlib.import_module("cma")
+        except ImportError:
+            for m in [m for m in sys.modules if m == "cma" or m.startswith("cma.")]:
                 del sys.modules[m]
-    return importlib.import_module("cma")
+        finally:
+            for m in blocked:
+                if m in sys.modules and sys.modules[m] is None:
+                    del sys.modules[m]
+        return importlib.import_module("cma")
 
 
 class CMAES(Optimizer):
