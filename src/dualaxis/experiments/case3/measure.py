@@ -14,7 +14,7 @@ from ...contour import Path
 from ...io.design import arc_scenario
 from ...io.jsonio import to_jsonable
 from ...scenarios import Reference, TrajectoryScenario
-from ...simulation import simulate_reference as simulate
+from ...simulation import simulate
 from ...stability import certify
 from ...system import DualAxisSystem
 from ..common import STATS, Progress, Settings, _no_progress, path_errors, path_of
