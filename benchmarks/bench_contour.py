@@ -190,6 +190,7 @@ def main() -> None:
     from dualaxis.paths import PathScenario, TrapezoidalProfile, standard
     from dualaxis.platforms import PRESETS
     from dualaxis.scenarios import StepScenario
+    from dualaxis.simulation.kernel.threads import get_threads
     from dualaxis.system import DualAxisSystem
 
     load0 = os.getloadavg()
@@ -215,7 +216,7 @@ def main() -> None:
         f"{ACCEL:g} m/s^2: {k - 1} steps; step baseline: 15 deg, 3,000 steps, same candidates"
     )
     print(
-        f"  numba {numba.__version__}, {numba.get_num_threads()} threads, {os.cpu_count()} CPUs, "
+        f"  numba {numba.__version__}, {get_threads()} kernel threads, {os.cpu_count()} CPUs, "
         f"load average {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}"
     )
     for label, system, params, amp in (

@@ -197,6 +197,7 @@ def main() -> None:
     from dualaxis.platforms import PRESETS
     from dualaxis.scenarios import StepScenario
     from dualaxis.simulation import simulate_reference as simulate
+    from dualaxis.simulation.kernel.threads import get_threads, set_threads
     from dualaxis.system import DualAxisSystem
 
     load0 = os.getloadavg()
@@ -206,13 +207,14 @@ def main() -> None:
     ref = scenario.sample(system.sample_time)
     steps = B * (ref.t.size - 1)
     print(f"dualaxis simulation benchmark: B = {B} candidates x {ref.t.size - 1} steps")
-    print(f"  paper-xy, {ANGLE:g} deg step of {AMPLITUDE} m, neural 2-3-1 compensator, h = 1 ms")
     print(
-        f"  numba {numba.__version__}, {numba.get_num_threads()} threads, {os.cpu_count()} CPUs, "
+        f"  paper-xy-ideal, {ANGLE:g} deg step of {AMPLITUDE} m, neural 2-3-1 compensator, h = 1 ms"
+    )
+    print(
+        f"  numba {numba.__version__}, {get_threads()} kernel threads, {os.cpu_count()} CPUs, "
         f"load average {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}"
     )
     kernel.metrics_compiled(system, params[:2], scenario)  # compile or load the kernel
-    print(f"  threading layer: {numba.threading_layer()}")
 
     print(f"\nThroughput (best of {reps})")
     t_met = best_time(lambda: kernel.metrics_compiled(system, params, scenario), reps)
@@ -248,18 +250,20 @@ def main() -> None:
         "neural H=8": NeuralCompensator(hidden=8),
     }
     rows = []
-    threads = numba.get_num_threads()
+    # The kernel runs on its own threads (simulation/kernel/threads.py), not numba's:
+    # numba.set_num_threads would not change them.
+    threads = get_threads()
     for name, comp in kinds.items():
         s = system.with_compensator(comp)
         p = population(s, B)
         kernel.metrics_compiled(s, p[:2], scenario)
         row = [name]
         for nt in (1, threads):
-            numba.set_num_threads(nt)
+            set_threads(nt)
             t = best_time(lambda s=s, p=p: kernel.metrics_compiled(s, p, scenario), reps)
             row.append(t / steps * 1e9 * nt)  # CPU-ns per candidate-step
             row.append(steps / t / 1e6)
-        numba.set_num_threads(threads)
+        set_threads(threads)
         rows.append(row)
     print(f"  {'compensator':12s} {'1 thread':>22s} {f'{threads} threads':>24s}")
     for name, ns1, r1, nsn, rn in rows:
