@@ -175,12 +175,14 @@ def _pack_all(
     return ref, kernel_for(stage, comp.kind), args
 
 
-#: Smallest block worth a thread of its own. Below it, waking a pool thread (a futex and
-#: the GIL hand-over, 0.1-0.7 ms on a shared 2-CPU VM) and each block's fixed per-sample
-#: cost outweigh what a second thread gains: measured on the paper's neural problem
-#: (3,000 steps), median kernel call for 16 / 24 / 32 candidates 1.56 / 2.12 / 1.71 ms in
-#: two blocks, 1.34 / 1.58 / 1.18 ms in one; equal at 50. (It was 8; CMA-ES's batches of
-#: 9-50 are the calls this decides.)
+#: Smallest block worth a thread of its own. Waking a pool thread is cheap (~40 us), but
+#: a call with two blocks lasts until the pool thread's block is done, and on a shared
+#: machine that thread may share its CPU with another process. Measured on the paper's
+#: neural problem (3,000 steps, medians of 40 calls) for 16 / 24 / 32 candidates:
+#: - second CPU free: 1.65 / 1.79 / 2.07 ms in two blocks, 1.80 / 2.39 / 2.91 ms in one;
+#: - one busy process: 3.03 / 3.35 / 3.89 ms in two blocks, 1.96 / 2.60 / 3.21 ms in one.
+#: On another day's machine, one block won even when quiet. One block is kept for the
+#: busy machine. (It was 8; CMA-ES's batches of 9-50 are the calls this decides.)
 MIN_BLOCK = 24
 
 
