@@ -59,3 +59,50 @@ def test_pycma_is_imported_the_ordinary_way_if_it_needs_a_blocked_module(monkeyp
         for m in [m for m in sys.modules if m == "cma" or m.startswith("cma.")]:
             del sys.modules[m]
         sys.modules.update(saved)
+
+
+def _pycma_transforms():
+    from cma.transformations import BoxConstraintsLinQuadTransformation
+
+    cma = cmaes._import_pycma()
+    fast = cmaes._bound_transform(cma)
+    return fast, cma.BoundTransform, BoxConstraintsLinQuadTransformation
+
+
+def test_bound_shortcut_returns_what_pycmas_transformation_returns():
+    fast_cls, _, linquad = _pycma_transforms()
+    rng = np.random.default_rng(3)
+    for bounds in ([0.0, 1.0], [[-1.0, 0.0, 2.0], [1.0, 5.0, 2.5]], [[0.0, None], [1.0, None]]):
+        fast = fast_cls(bounds).bounds_tf
+        ref = linquad(fast.bounds)
+        assert type(fast).__call__ is not linquad.__call__  # the shortcut is in use
+        xs = [rng.uniform(-0.5, 1.5, 3) for _ in range(300)]  # inside, near, beyond the box
+        xs += [rng.uniform(0.2, 0.8, 3), rng.normal(0.0, 1e3, 3)]
+        xs += [np.array([0.5, np.nan, 0.5]), np.array([np.inf, 0.5, -np.inf])]
+        xs += [np.array([0.5, 0.5]), [0.5, 0.5, 0.5], np.array([1, 0, 1])]  # other shapes, types
+        for x in xs:
+            with np.errstate(invalid="ignore"):  # pycma's own shift of +-inf
+                a = fast(np.array(x, copy=True) if isinstance(x, np.ndarray) else list(x))
+                b = ref(np.array(x, copy=True) if isinstance(x, np.ndarray) else list(x))
+            assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), (bounds, x, a, b)
+
+
+def test_cmaes_runs_the_same_bits_as_with_pycmas_own_bound_transform():
+    _, pycma_cls, _ = _pycma_transforms()
+
+    def run(options, target):
+        opt = CMAES(box(target.size), seed=5, popsize=10, options=options)
+        res = optimize(opt, sphere(target), max_generations=150)
+        assert type(opt._es.boundary_handler).__name__ == (
+            "BoundTransform" if options else "_BoundTransform"
+        )
+        return res
+
+    # Optima near a lower and an upper corner, where the late candidates lie between the
+    # bound and the identity region (unit coordinates 0.025 and 0.97: the transformation's
+    # quadratic parts; pycma's mean converges there, not to the mirror image beyond the
+    # bound, for these seeds and sizes), and inside.
+    for target in (np.full(2, -1.9), np.full(6, 1.88), np.linspace(-0.5, 0.5, 6)):
+        a, b = run(None, target), run({"BoundaryHandler": pycma_cls}, target)
+        assert a.x.tobytes() == b.x.tobytes() and a.fitness == b.fitness
+        assert a.evaluations == b.evaluations and a.generation == b.generation

@@ -57,12 +57,65 @@ def _import_pycma() -> ModuleType:
         return importlib.import_module("cma")
 
 
+_FAST_BOUNDS: dict[int, type] = {}
+
+
+def _bound_transform(cma: ModuleType) -> type:
+    """pycma's default ``BoundTransform``, with a shortcut for candidates that its
+    transformation maps to themselves.
+
+    ``BoxConstraintsLinQuadTransformation`` is the identity on ``[lb + al, ub - au]``
+    (about 90 % of the unit box) and pycma applies it to each candidate in Python: five
+    masks, each tested with ``any``, ~27 us per candidate, 0.3 s of a default tune. A
+    candidate whose smallest and largest coordinates lie in that interval (the same sums,
+    ``lb + al`` and ``ub - au``, as the transformation tests) meets none of its five
+    conditions, so the transformation would return it unchanged: the shortcut returns it
+    after two reductions. Every other candidate (NaN included: the comparisons fail) goes
+    through pycma's own code, so the run is the same bits (tested against pycma's class).
+    """
+    cls = _FAST_BOUNDS.get(id(cma))
+    if cls is not None:
+        return cls
+    from cma.boundary_handler import BoundTransform
+    from cma.transformations import BoxConstraintsLinQuadTransformation
+
+    class _LinQuad(BoxConstraintsLinQuadTransformation):  # type: ignore[misc]
+        def initialize(self, length: int | None = None) -> None:
+            super().initialize(length)
+            self._identity = (float(np.max(self._lb + self._al)), float(np.min(self._ub - self._au)))
+
+        def __call__(self, solution_genotype: Any, copy: bool = True) -> Any:
+            y = solution_genotype
+            if (
+                type(y) is np.ndarray
+                and y.dtype == np.float64
+                and y.ndim == 1
+                and 0 < y.shape[0] == self._lb.shape[0]
+            ):
+                lo, hi = self._identity
+                if y.min() >= lo and y.max() <= hi:
+                    return y  # what the transformation returns: its input, not a copy
+            return super().__call__(solution_genotype, copy)
+
+        transform = __call__
+
+    class _BoundTransform(BoundTransform):  # type: ignore[misc]
+        def __init__(self, bounds: Any = None) -> None:
+            super().__init__(bounds)
+            self.bounds_tf = _LinQuad(self.to_dim_times_two(bounds))
+
+    _FAST_BOUNDS[id(cma)] = _BoundTransform
+    return _BoundTransform
+
+
 class CMAES(Optimizer):
     """CMA-ES through pycma (``cma.CMAEvolutionStrategy``) in the same unit box.
 
     pycma minimises, so it is told ``-fitness``. The box ``[0, 1]^dim`` is handed to
     pycma's ``bounds`` option (its default ``BoundTransform``: candidates are always inside
-    and the distribution is not distorted in the interior). Randomness comes from this
+    and the distribution is not distorted in the interior; unless ``options`` name another
+    ``BoundaryHandler``, a subclass that returns candidates inside the transformation's
+    identity region without transforming them, see :func:`_bound_transform`). Randomness comes from this
     optimiser's own ``Generator`` through pycma's ``randn`` option, and pycma's ``seed``
     is set to NaN so it never touches the global ``numpy.random`` state: a fitness that
     uses ``numpy.random`` cannot perturb the run, and runs interleave safely.
@@ -150,6 +203,7 @@ class CMAES(Optimizer):
             randn=lambda lam, n: rng.standard_normal((lam, n)),
             bounds=[0.0, 1.0],
         )
+        opts.setdefault("BoundaryHandler", _bound_transform(cma))
         if popsize is not None:
             opts["popsize"] = int_setting(popsize, f"{p}.popsize", 2)
         # Kept for restarts: a fresh pycma instance with the same options.
