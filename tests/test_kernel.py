@@ -10,6 +10,7 @@ reference run. The linear loop without compensator is also checked against
 
 from __future__ import annotations
 
+import itertools
 import math
 import tracemalloc
 import zlib
@@ -294,6 +295,78 @@ def test_batch_of_one_equals_the_same_candidate_in_a_batch():
             np.testing.assert_array_equal(getattr(one, name)[0], getattr(full, name)[i])
         mone = metrics_compiled(system, params[i : i + 1], scenario)
         assert mone.to_dict(0) == mfull.to_dict(i)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("kind", ["paper-neural5", "third-pid", "paper-xy-friction"])
+def test_results_do_not_depend_on_block_size_padding_or_threads(kind, threads):
+    """A block with a remainder of 2 or 3 candidates past a multiple of ``LANES`` is padded
+    with copies of its last candidate (simulated, dropped), and batches are cut into
+    blocks by the thread count: every slice size (remainders 0-3, blocks of 1-5) on one
+    and on two threads gives the bits of the whole batch, series and metrics."""
+    from dualaxis.simulation.kernel.loop import LANES
+    from dualaxis.simulation.kernel.threads import get_threads, set_threads
+    from dualaxis.tuning import TuningProblem
+
+    if kind == "paper-xy-friction":  # drives, encoder, delay and LuGre friction sub-steps
+        problem = TuningProblem.paper(15.0, "neural", platform="paper-xy")
+        system, scenario = problem.system, StepScenario(15.0, 1e-3, 0.2)
+        rng = np.random.default_rng(4)
+        params = problem.bounds.to_external(rng.uniform(0.3, 0.7, (23, problem.bounds.dim)))
+    else:
+        plants, comp = kind.split("-")
+        system = build(Case(plants=plants, comp=comp, limit=True), limits=(5.0, 5.0))
+        params = draw_params(system, 23, seed=8)
+        scenario = StepScenario(30.0, AMPLITUDE, 0.2)
+    assert LANES == 4  # the slices below are chosen for it
+    saved = get_threads()
+    try:
+        set_threads(threads)
+        full = simulate_compiled(system, params, scenario)
+        mfull = metrics_compiled(system, params, scenario)
+        # 23 = 6 + 7 + 5 + 1 + 2 + 2: remainders 2, 3, 1, and blocks of 1 and 2 (unpadded).
+        cuts = [0, 6, 13, 18, 19, 21, 23]
+        for a, b in itertools.pairwise(cuts):
+            part = simulate_compiled(system, params[a:b], scenario)
+            for name in SIGNALS:
+                got, want = getattr(part, name), getattr(full, name)[a:b]
+                assert got.tobytes() == want.tobytes(), (kind, a, b, name)
+            mpart = metrics_compiled(system, params[a:b], scenario)
+            for i in range(b - a):
+                one = metrics_compiled(system, params[a + i : a + i + 1], scenario)
+                assert mpart.to_dict(i) == mfull.to_dict(a + i) == one.to_dict(0), (kind, a, i)
+    finally:
+        set_threads(saved)
+
+
+@pytest.mark.parametrize("nb", [6, 7, 14])
+def test_padded_candidates_are_never_written_out(nb):
+    """The padding columns of a block are simulated but written nowhere: output arrays
+    with spare rows past the batch keep their sentinel there (series, metrics, path)."""
+    from dualaxis.paths import standard
+    from dualaxis.simulation import kernel as k
+    from dualaxis.simulation.kernel.metrics_pass import N_RAW
+    from dualaxis.simulation.kernel.path_stage import N_PATH
+
+    system = build(Case(comp="neural5"))
+    params = draw_params(system, nb, seed=2)
+    scenario = StepScenario(30.0, AMPLITUDE, 0.1)
+    ref, kern, args = k._pack(system, params, scenario)
+    nk, spare, mark = ref.t.size, k.LANES, 12345.0
+    out = np.full((8, nb + spare, nk), mark)
+    k._launch(kern, args, k.SERIES, np.zeros(2), out, np.empty((1, N_RAW)))
+    assert np.all(out[:, nb:] == mark) and not np.any(out[:, :nb] == mark)
+    raw = np.full((nb + spare, N_RAW), mark)
+    tgt = k._f64(scenario.targets)
+    k._launch(kern, args, k.METRICS, tgt, np.empty((8, 1, 1)), raw)
+    assert np.all(raw[nb:] == mark) and not np.any(raw[:nb] == mark)
+    praw = np.full((nb + spare, N_PATH), mark)
+    poly = k.polyline_of(standard.circle(AMPLITUDE))
+    path_args = k._pack_path(
+        poly, ref, scenario, float(system.sample_time), k.path_window(None, nk)
+    )
+    k._launch(kern, args, k.METRICS, tgt, np.empty((8, 1, 1)), raw, path_args, praw)
+    assert np.all(praw[nb:] == mark) and not np.any(praw[:nb] == mark)
 
 
 # --------------------------------------------------------------------------------------

@@ -82,7 +82,10 @@ def _bound_transform(cma: ModuleType) -> type:
     class _LinQuad(BoxConstraintsLinQuadTransformation):  # type: ignore[misc]
         def initialize(self, length: int | None = None) -> None:
             super().initialize(length)
-            self._identity = (float(np.max(self._lb + self._al)), float(np.min(self._ub - self._au)))
+            self._identity = (
+                float(np.max(self._lb + self._al)),
+                float(np.min(self._ub - self._au)),
+            )
 
         def __call__(self, solution_genotype: Any, copy: bool = True) -> Any:
             y = solution_genotype

@@ -47,7 +47,7 @@ from ...system import DualAxisSystem
 from ..reference import check_schedule
 from ..result import SimulationResult
 from .build import kernel_for
-from .loop import MAX_BLOCK, METRICS, SERIES
+from .loop import LANES, MAX_BLOCK, METRICS, SERIES
 from .metrics_pass import N_RAW, metrics_from_raw
 from .path_stage import N_PATH, P_IAE, P_INT_D2, P_LOST, P_MAX, P_MAXABS, P_MIN, P_TMAX, trace
 from .threads import get_threads, run_blocks, set_threads
@@ -192,11 +192,14 @@ def block_size(nb: int, threads: int) -> int:
     blocks of 59); a small batch is split over the threads down to ``MIN_BLOCK``
     candidates a block (48 on 2 threads: 2 blocks of 24; 16 stay one block). Each block
     pays a fixed cost per sample (the stages' bookkeeping), which large blocks amortise;
-    results do not depend on the block size."""
+    results do not depend on the block size. Blocks of more than ``LANES`` candidates are
+    a multiple of it (the last may be shorter), so that they need no padding
+    (:data:`.loop.LANES`)."""
     n_blocks = max(1, -(-nb // MAX_BLOCK), min(threads, nb // MIN_BLOCK))
     if n_blocks >= threads:
         n_blocks = -(-n_blocks // threads) * threads
-    return max(1, -(-nb // n_blocks))
+    size = max(1, -(-nb // n_blocks))
+    return -(-size // LANES) * LANES if size > LANES else size
 
 
 #: No path: zero chords (the path stage is skipped; one compiled signature for all runs).

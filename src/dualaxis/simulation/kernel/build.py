@@ -41,7 +41,6 @@ _DEPENDENCIES = (
     _HERE / "stages.py",
     _HERE / "metrics_pass.py",
     _HERE / "path_stage.py",
-    _HERE / "borrow.py",
     _PACKAGE / "controllers.py",
     _PACKAGE / "contour.py",
     _PACKAGE / "drive.py",

@@ -22,7 +22,6 @@ import numpy as np
 from numba import njit
 
 from dualaxis.compensators.none import NoCompensator
-from dualaxis.simulation.kernel.borrow import borrow
 from dualaxis.simulation.kernel.metrics_pass import metrics_finish, metrics_init, metrics_step
 from dualaxis.simulation.kernel.path_stage import path_finish, path_init, path_step
 from dualaxis.simulation.kernel.stages import (
@@ -42,8 +41,21 @@ compensator_update = _DEFAULT.update  # rebound by build.py in each generated co
 
 #: Largest number of candidates advanced together by one thread (see ``block_size``).
 MAX_BLOCK = 64
+#: Candidates per vector (4 doubles: AVX2). The stages' loops run in vectors of 4 and
+#: leave the rest to a scalar remainder whose elements add their latency to every
+#: sample, so a block of more than ``LANES`` candidates with a remainder of 2 or 3 is
+#: padded to the next multiple with copies of its last candidate, simulated and dropped
+#: (see :func:`block`). Measured on one thread (paper-xy-ideal, neural, 3,000 steps,
+#: medians of 21 calls), ms per call unpadded / padded: 14 candidates 1.73 / 1.56, 15
+#: 1.83 / 1.57, 23 2.42 / 2.18, 31 3.10 / 2.78; a remainder of 1 gains nothing (13: 1.57
+#: / 1.57, 17: 1.85 / 1.92), nor do 2 or 3 candidates (0.60, 0.72 / 0.78).
+LANES = 4
 #: Kernel modes.
 SERIES, METRICS = 0, 1
+
+#: The time loops' compilation: numba's ``_nrt=False`` (no reference counting; see
+#: :func:`_time_loop`), an option numba's type stubs do not list.
+_without_refcounts = njit(cache=True, fastmath=False, error_model="numpy", _nrt=False)  # type: ignore[call-overload]
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")
@@ -64,8 +76,15 @@ def block(
     :mod:`.path_stage`, ``pwin``: window and integration weights per sample, ``pset``:
     ``[closed, cap, first chord]``; none: zero chords) the raw path figures into
     ``praw[i, :]``.
+
+    The block-local arrays have ``n`` columns: ``i1 - i0``, or that padded to a multiple
+    of ``LANES`` where it pays; the columns past the block's candidates repeat its last
+    one and are not written out. Candidates do not interact, so the results are the same
+    bits whatever the padding (or the block size).
     """
-    n = i1 - i0
+    n_out = i1 - i0
+    rem = n_out % LANES
+    n = n_out + LANES - rem if n_out > LANES and rem >= 2 else n_out
     nk = t.size
     tx, ty = targets[0], targets[1]
     metrics = mode == METRICS
@@ -94,12 +113,12 @@ def block(
     gk = np.empty((6, n))
     for j in range(n):
         for c in range(6):
-            gk[c, j] = gains[i0 + j, c]
+            gk[c, j] = gains[i0 + min(j, n_out - 1), c]
     npc = pc.shape[1]
     cp = np.empty((npc, n))
     for j in range(n):
         for c in range(npc):
-            cp[c, j] = pc[i0 + j, c]
+            cp[c, j] = pc[i0 + min(j, n_out - 1), c]
     sx = np.zeros((ax.shape[0], n))
     sy = np.zeros((ay.shape[0], n))
     tmp = np.zeros(max(ax.shape[0], ay.shape[0]))
@@ -142,56 +161,49 @@ def block(
     zx, zy = np.zeros(n), np.zeros(n)
     fpx, fpy = np.zeros(n), np.zeros(n)  # friction force of the last sub-step, V
 
-    # The time loop works on borrowed views (no reference counting: see .borrow); the
-    # owners stay referenced until after the loop.
-    owners = (ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp)
-    owners2 = (pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, out, gain_sched)
-    (ax_, bx_, cx_, ay_, by_, cy_, ctrl_x_, ctrl_y_, gk_, cp_, cs_, sx_, sy_, tmp_) = borrow(owners)
-    (pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, out_, gs_) = borrow(
-        owners2
-    )
-    owners3 = (noise, drive_x, drive_y, mx, my, tex, tey, teps, in_x, in_y)
-    owners4 = (prev_x, prev_y, held_x, held_y, mech_x, mech_y, vx, vy, zx, zy, loads)
-    owners5 = (fpx, fpy, pseg, pwin, pidx, pacc)
-    (noise_, dx_, dy_, mx_, my_, tex_, tey_, teps_, inx_, iny_) = borrow(owners3)
-    (prevx_, prevy_, heldx_, heldy_, mechx_, mechy_, vx_, vy_, zx_, zy_, loads_) = borrow(owners4)
-    (fpx_, fpy_, pseg_, pwin_, pidx_, pacc_) = borrow(owners5)
+    # The time loops are compiled without numba's reference counting (``_nrt=False``):
+    # every array they use is owned here, alive until this function returns.
     if tracing:
         _time_loop_traced(
             i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, tx, ty, do_x, do_y,
-            ax_, bx_, cx_, ay_, by_, cy_, ctrl_x_, ctrl_y_, gk_, cp_, cs_, sx_, sy_, tmp_,
-            pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, gs_,
-            sensing, acting, noise_, dx_, dy_, mx_, my_, tex_, tey_, teps_, inx_, iny_,
-            prevx_, prevy_, heldx_, heldy_, fric_x, fric_y, mechx_, mechy_, vx_, vy_, zx_, zy_,
-            loads_, fpx_, fpy_, closed, cap, pseg_, pwin_, pidx_, pacc_,
+            ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp,
+            pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, gain_sched,
+            sensing, acting, noise, drive_x, drive_y, mx, my, tex, tey, teps, in_x, in_y,
+            prev_x, prev_y, held_x, held_y, fric_x, fric_y, mech_x, mech_y, vx, vy, zx, zy,
+            loads, fpx, fpy, closed, cap, pseg, pwin, pidx, pacc,
         )  # fmt: skip
     else:
         _time_loop(
-            i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
-            ax_, bx_, cx_, ay_, by_, cy_, ctrl_x_, ctrl_y_, gk_, cp_, cs_, sx_, sy_, tmp_,
-            pst_x_, pst_y_, yx_, yy_, ex_, ey_, eps_, d_, ux_, uy_, ws_, ma_, acc_, out_, gs_,
-            sensing, acting, noise_, dx_, dy_, mx_, my_, tex_, tey_, teps_, inx_, iny_,
-            prevx_, prevy_, heldx_, heldy_, fric_x, fric_y, mechx_, mechy_, vx_, vy_, zx_, zy_,
-            loads_, fpx_, fpy_,
+            i0, n, n_out, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
+            ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp,
+            pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, out, gain_sched,
+            sensing, acting, noise, drive_x, drive_y, mx, my, tex, tey, teps, in_x, in_y,
+            prev_x, prev_y, held_x, held_y, fric_x, fric_y, mech_x, mech_y, vx, vy, zx, zy,
+            loads, fpx, fpy,
         )  # fmt: skip
     if metrics:
-        metrics_finish(owners2[11], owners2[12], t, i0, n, raw)
+        metrics_finish(ma, acc, t, i0, n_out, raw)
     if tracing:
-        path_finish(owners5[5], i0, n, praw)
-    # A use of the owners after the loop: numba releases a variable after its last use.
-    return len(owners) + len(owners2) + len(owners3) + len(owners4) + len(owners5)
+        path_finish(pacc, i0, n_out, praw)
 
 
-@njit(cache=True, fastmath=False, error_model="numpy")
+@_without_refcounts
 def _time_loop(
-    i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
+    i0, n, n_out, nk, h, t, rx, ry, sn, cs, tw, scheduled, metrics, tx, ty, do_x, do_y,
     ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp,
     pst_x, pst_y, yx, yy, ex, ey, eps, d, ux, uy, ws, ma, acc, out, gain_sched,
     sensing, acting, noise, drive_x, drive_y, mx, my, tex, tey, teps, in_x, in_y,
     prev_x, prev_y, held_x, held_y, fric_x, fric_y, mech_x, mech_y, vx, vy, zx, zy,
     loads, fpx, fpy,
 ):  # fmt: skip
-    """The samples of one block, on borrowed arrays (see :func:`block`)."""
+    """The samples of one block, on the arrays :func:`block` owns.
+
+    Compiled without numba's reference counting (``_nrt=False``; nothing here allocates).
+    With it, every array an inlined stage receives is increfed and decrefed, ~50 calls
+    of numba's out-of-line ``NRT_incref``/``NRT_decref`` per sample: they are calls even
+    on views without a meminfo, and each spills the vector registers. Measured without
+    them on one thread, the same bits: 515 -> 456 ns per sample for 12 candidates, 649 ->
+    558 ns for 16, 1872 -> 1837 ns for 64 (paper-xy-ideal, neural)."""
     for k in range(nk):
         rxk, ryk, snk, csk, tk = rx[k], ry[k], sn[k], cs[k], t[k]
         tkm1 = t[k - 1] if k > 0 else tk
@@ -216,7 +228,7 @@ def _time_loop(
         if metrics:
             metrics_step(ma, acc, k, nk, tk, tkm1, tw[k], yx, yy, teps, tx, ty, do_x, do_y, n)
         else:
-            record_series(out, i0, k, yx, yy, tex, tey, teps, ux, uy, d, n)
+            record_series(out, i0, k, yx, yy, tex, tey, teps, ux, uy, d, n_out)
         if fric_x:
             plant_update_friction(ax, bx, vx, mech_x, sx, zx, fpx, in_x, loads[0, k], tmp, n)
         else:
@@ -227,7 +239,7 @@ def _time_loop(
             plant_update(ay, by, sy, in_y, loads[1, k], tmp, n)
 
 
-@njit(cache=True, fastmath=False, error_model="numpy")
+@_without_refcounts
 def _time_loop_traced(
     i0, n, nk, h, t, rx, ry, sn, cs, tw, scheduled, tx, ty, do_x, do_y,
     ax, bx, cx, ay, by, cy, ctrl_x, ctrl_y, gk, cp, csettings, sx, sy, tmp,

@@ -22,7 +22,7 @@ the circle's shared circle, the same distance. A candidate whose index would mov
 more than ``cap`` chords in one sample has left that regime (a diverging loop): it is
 marked *lost* and its figures are reported as NaN.
 
-Every function is ``inline="always"`` and takes the block's (borrowed) arrays, as the
+Every function is ``inline="always"`` and takes the block's arrays, as the
 other stages (:mod:`.stages`).
 """
 

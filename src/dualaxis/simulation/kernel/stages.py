@@ -10,7 +10,8 @@ simulator: :func:`dualaxis.controllers.pid_law`,
 :func:`dualaxis.contour.line_contour_error`.
 
 Functions take and write arrays but are ``inline="always"``: inlined into the loop at
-numba's IR level, they cost no call and no reference counting inside the time loop.
+numba's IR level, they cost no call; the time loops that inline them are compiled without
+reference counting (see :func:`.loop._time_loop`).
 """
 
 from __future__ import annotations
