@@ -170,6 +170,43 @@ def test_schedule_is_the_same_with_one_or_two_workers():
     np.testing.assert_array_equal(s1.spec_met, [[r.spec_met_x, r.spec_met_y] for r in r1])
 
 
+def test_schedule_hands_out_the_costliest_angles_first_and_returns_them_in_order(monkeypatch):
+    """Angles with an uncommanded axis (scored on a step of its own: one more simulation
+    per candidate) go to the workers first; the results come back in angle order, equal
+    to the one-worker run."""
+    from concurrent.futures import Future
+
+    from dualaxis.tuning import schedule as sched_mod
+
+    submitted: list[float] = []
+
+    class InProcessPool:  # records the order of submission, runs each job at once
+        def __init__(self, *args, **kwargs):
+            pass
+
+        def submit(self, fn, job):
+            submitted.append(job["angle_deg"])
+            fut: Future = Future()
+            fut.set_result(fn(job))
+            return fut
+
+        def shutdown(self, wait=True):
+            pass
+
+    kw = {"optimizer": "ep", "generations": 1, "n_parents": 4, "n_offspring": 2}
+    kw |= {"duration": 0.5, "seed": 5}
+    angles = [-90.0, -30.0, 0.0, 45.0, 90.0]
+    s1, _ = tune_schedule(angles, workers=1, **kw)
+    monkeypatch.setattr(sched_mod, "ProcessPoolExecutor", InProcessPool)
+    s2, r2 = tune_schedule(angles, workers=2, **kw)
+    assert submitted == [-90.0, 0.0, 90.0, -30.0, 45.0]
+    assert [r.angle_deg for r in r2] == angles
+    np.testing.assert_array_equal(s1.gains, s2.gains)
+    submitted.clear()
+    tune_schedule(angles, workers=2, fitness=Fitness(uncommanded="hold"), **kw)
+    assert submitted == angles  # no extra simulation: angle order
+
+
 def test_parse_angles():
     np.testing.assert_allclose(parse_angles("-90:90:15"), np.arange(-90, 91, 15))
     np.testing.assert_allclose(parse_angles("30,0,15"), [0, 15, 30])

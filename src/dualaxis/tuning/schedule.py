@@ -21,6 +21,7 @@ from ..errors import DesignError
 from ..fitness import Fitness
 from ..io.atomic import atomic_write_text
 from ..io.jsonio import dumps, finite_or_none
+from ..scenarios import StepScenario
 from ..seeds import spawn_seeds
 from .problem import TuningProblem, default_form
 from .result import package_versions
@@ -232,11 +233,24 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
                 p.kill()
 
 
+def _relative_cost(job: dict[str, Any]) -> int:
+    """2 for an angle with an uncommanded axis that the fitness scores on a step of its
+    own (``uncommanded = "step"``: one more simulation per candidate), else 1."""
+    fitness = job["problem"]["fitness"]
+    tx, ty = StepScenario(job["angle_deg"], 1.0, 1.0).targets
+    return 2 if fitness.uncommanded == "step" and (tx == 0.0 or ty == 0.0) else 1
+
+
 def _run_in_workers(
     jobs: list[dict[str, Any]], workers: int, on_result: Callable[[AngleResult], None]
 ) -> None:
     """Tune ``jobs`` in ``workers`` spawned processes, calling ``on_result`` with each
     result as it finishes.
+
+    The costliest jobs are handed out first (:func:`_relative_cost`): in angle order
+    the 13-angle schedule ended with +90 deg (an extra simulation per candidate, 2.9 s
+    against 1.7 s for the others) running alone on one worker. Each job carries its own
+    seed, so the order changes no result.
 
     An exception in this thread while waiting — Ctrl-C (KeyboardInterrupt), the CLI's
     SIGTERM handler, an error raised by ``on_result`` or by a worker — terminates the
@@ -249,7 +263,8 @@ def _run_in_workers(
     )
     try:
         with _sigint_ignored():  # the workers start during submit
-            futures = [pool.submit(_tune_one, j) for j in jobs]
+            order = sorted(jobs, key=_relative_cost, reverse=True)  # stable: angle order
+            futures = [pool.submit(_tune_one, j) for j in order]
         for fut in as_completed(futures):
             on_result(fut.result())
     except BaseException:
