@@ -188,13 +188,13 @@ MIN_BLOCK = 24
 
 def block_size(nb: int, threads: int) -> int:
     """Candidates per block: at most ``MAX_BLOCK``, and as many blocks as a multiple of the
-    thread count, so that the threads get equal work (700 candidates on 2 threads: 12
-    blocks of 59); a small batch is split over the threads down to ``MIN_BLOCK``
-    candidates a block (48 on 2 threads: 2 blocks of 24; 16 stay one block). Each block
-    pays a fixed cost per sample (the stages' bookkeeping), which large blocks amortise;
-    results do not depend on the block size. Blocks of more than ``LANES`` candidates are
-    a multiple of it (the last may be shorter), so that they need no padding
-    (:data:`.loop.LANES`)."""
+    thread count, so that the threads get about equal work (700 candidates on 2 threads:
+    11 blocks of 60 and one of 40); a small batch is split over the threads down to
+    ``MIN_BLOCK`` candidates a block (48 on 2 threads: 2 blocks of 24; 16 stay one block).
+    Each block pays a fixed cost per sample (the stages' bookkeeping), which large blocks
+    amortise; results do not depend on the block size. Blocks of more than ``LANES``
+    candidates are a multiple of it (the last may be shorter), so that they need no
+    padding (:data:`.loop.LANES`)."""
     n_blocks = max(1, -(-nb // MAX_BLOCK), min(threads, nb // MIN_BLOCK))
     if n_blocks >= threads:
         n_blocks = -(-n_blocks // threads) * threads

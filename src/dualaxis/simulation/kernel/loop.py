@@ -98,8 +98,9 @@ def block(
     cap = int(pset[1])
 
     # Block-local copies, one row per quantity and one column per candidate. The shared
-    # inputs are copied too: the stages take arrays, and reference counts on arrays that
-    # both threads touch would bounce a cache line between the cores at every sample.
+    # inputs are copied too: while the time loops counted references, the counts of
+    # arrays that both threads touch bounced a cache line between the cores at every
+    # sample (kept: the copies cost nothing measurable).
     ax, bx, cx, ay, by, cy, ctrl = (
         ax.copy(),
         bx.copy(),
