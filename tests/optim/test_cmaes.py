@@ -55,6 +55,8 @@ def test_pycma_is_imported_the_ordinary_way_if_it_needs_a_blocked_module(monkeyp
         assert cma.CMAEvolutionStrategy and "cma.utilities" in sys.modules
         assert sys.modules["cma.utilities"] is not None
         assert cmaes._import_pycma() is cma  # once imported, reused
+        # The bound-transform subclass is this pycma's (its own isinstance checks see it).
+        assert issubclass(cmaes._bound_transform(cma), cma.BoundTransform)
     finally:
         for m in [m for m in sys.modules if m == "cma" or m.startswith("cma.")]:
             del sys.modules[m]

@@ -7,6 +7,7 @@ import math
 import sys
 import threading
 import warnings
+import weakref
 from types import ModuleType
 from typing import Any, ClassVar, Unpack
 
@@ -57,7 +58,8 @@ def _import_pycma() -> ModuleType:
         return importlib.import_module("cma")
 
 
-_FAST_BOUNDS: dict[int, type] = {}
+#: The subclass per pycma module object (weakly: a re-imported pycma gets its own).
+_FAST_BOUNDS: weakref.WeakKeyDictionary[ModuleType, type] = weakref.WeakKeyDictionary()
 
 
 def _bound_transform(cma: ModuleType) -> type:
@@ -73,13 +75,14 @@ def _bound_transform(cma: ModuleType) -> type:
     after two reductions. Every other candidate (NaN included: the comparisons fail) goes
     through pycma's own code, so the run is the same bits (tested against pycma's class).
     """
-    cls = _FAST_BOUNDS.get(id(cma))
+    cls = _FAST_BOUNDS.get(cma)
     if cls is not None:
         return cls
-    from cma.boundary_handler import BoundTransform
-    from cma.transformations import BoxConstraintsLinQuadTransformation
+    # The classes of this module object (not of whatever ``cma`` is imported as now).
+    bound_transform = cma.boundary_handler.BoundTransform
+    linquad = cma.transformations.BoxConstraintsLinQuadTransformation
 
-    class _LinQuad(BoxConstraintsLinQuadTransformation):  # type: ignore[misc]
+    class _LinQuad(linquad):  # type: ignore[misc, valid-type]
         def initialize(self, length: int | None = None) -> None:
             super().initialize(length)
             self._identity = (
@@ -102,12 +105,12 @@ def _bound_transform(cma: ModuleType) -> type:
 
         transform = __call__
 
-    class _BoundTransform(BoundTransform):  # type: ignore[misc]
+    class _BoundTransform(bound_transform):  # type: ignore[misc, valid-type]
         def __init__(self, bounds: Any = None) -> None:
             super().__init__(bounds)
             self.bounds_tf = _LinQuad(self.to_dim_times_two(bounds))
 
-    _FAST_BOUNDS[id(cma)] = _BoundTransform
+    _FAST_BOUNDS[cma] = _BoundTransform
     return _BoundTransform
 
 
