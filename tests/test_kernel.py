@@ -302,8 +302,10 @@ def test_batch_of_one_equals_the_same_candidate_in_a_batch():
 def test_results_do_not_depend_on_block_size_padding_or_threads(kind, threads):
     """A block with a remainder of 2 or 3 candidates past a multiple of ``LANES`` is padded
     with copies of its last candidate (simulated, dropped), and batches are cut into
-    blocks by the thread count: every slice size (remainders 0-3, blocks of 1-5) on one
-    and on two threads gives the bits of the whole batch, series and metrics."""
+    blocks by size and thread count: the whole batch of 70 (two blocks, 36 and 34: the
+    second padded, at i0 = 36), and slices of every remainder (0-3, blocks of 1-47), on
+    one and on two threads, give the same bits, series and metrics."""
+    from dualaxis.simulation.kernel import block_size as kernel_block_size
     from dualaxis.simulation.kernel.loop import LANES
     from dualaxis.simulation.kernel.threads import get_threads, set_threads
     from dualaxis.tuning import TuningProblem
@@ -312,11 +314,11 @@ def test_results_do_not_depend_on_block_size_padding_or_threads(kind, threads):
         problem = TuningProblem.paper(15.0, "neural", platform="paper-xy")
         system, scenario = problem.system, StepScenario(15.0, 1e-3, 0.2)
         rng = np.random.default_rng(4)
-        params = problem.bounds.to_external(rng.uniform(0.3, 0.7, (23, problem.bounds.dim)))
+        params = problem.bounds.to_external(rng.uniform(0.3, 0.7, (70, problem.bounds.dim)))
     else:
         plants, comp = kind.split("-")
         system = build(Case(plants=plants, comp=comp, limit=True), limits=(5.0, 5.0))
-        params = draw_params(system, 23, seed=8)
+        params = draw_params(system, 70, seed=8)
         scenario = StepScenario(30.0, AMPLITUDE, 0.2)
     assert LANES == 4  # the slices below are chosen for it
     saved = get_threads()
@@ -324,8 +326,10 @@ def test_results_do_not_depend_on_block_size_padding_or_threads(kind, threads):
         set_threads(threads)
         full = simulate_compiled(system, params, scenario)
         mfull = metrics_compiled(system, params, scenario)
-        # 23 = 6 + 7 + 5 + 1 + 2 + 2: remainders 2, 3, 1, and blocks of 1 and 2 (unpadded).
-        cuts = [0, 6, 13, 18, 19, 21, 23]
+        assert kernel_block_size(70, threads) == 36  # two blocks, the second padded
+        # 70 = 6 + 7 + 5 + 1 + 2 + 2 + 47: remainders 2, 3, 1, blocks of 1 and 2
+        # (unpadded), and 47 (one block, padded to 48).
+        cuts = [0, 6, 13, 18, 19, 21, 23, 70]
         for a, b in itertools.pairwise(cuts):
             part = simulate_compiled(system, params[a:b], scenario)
             for name in SIGNALS:

@@ -190,7 +190,7 @@ def test_schedule_hands_out_the_costliest_angles_first_and_returns_them_in_order
             fut.set_result(fn(job))
             return fut
 
-        def shutdown(self, wait=True):
+        def shutdown(self, wait=True, cancel_futures=False):
             pass
 
     kw = {"optimizer": "ep", "generations": 1, "n_parents": 4, "n_offspring": 2}

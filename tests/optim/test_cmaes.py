@@ -71,9 +71,22 @@ def _pycma_transforms():
     return fast, cma.BoundTransform, BoxConstraintsLinQuadTransformation
 
 
-def test_bound_shortcut_returns_what_pycmas_transformation_returns():
+def test_bound_shortcut_returns_what_pycmas_transformation_returns(monkeypatch):
     fast_cls, _, linquad = _pycma_transforms()
     rng = np.random.default_rng(3)
+    # The shortcut fires: a candidate inside the identity region of the unit box never
+    # reaches pycma's transformation.
+    calls = []
+    original = linquad.__call__
+    monkeypatch.setattr(
+        linquad, "__call__", lambda s, x, c=True: calls.append(1) or original(s, x, c)
+    )
+    unit = fast_cls([0.0, 1.0]).bounds_tf
+    x = np.array([0.3, 0.06, 0.94])
+    assert unit(x) is x and len(calls) == 1  # the first call sizes the transformation
+    assert unit(np.array([0.5, 0.05, 0.95])).tolist() == [0.5, 0.05, 0.95] and len(calls) == 1
+    assert unit(np.array([0.5, 0.04, 0.5]))[1] != 0.04 and len(calls) == 2  # quadratic part
+    monkeypatch.undo()
     for bounds in ([0.0, 1.0], [[-1.0, 0.0, 2.0], [1.0, 5.0, 2.5]], [[0.0, None], [1.0, None]]):
         fast = fast_cls(bounds).bounds_tf
         ref = linquad(fast.bounds)

@@ -84,7 +84,10 @@ class CompiledStage(NamedTuple):
         parameter, one column per candidate; ``cs`` the float64 ``settings``.
     ``update(ws, cp, cs, eps, d, n, h)``
         One sample: read the contour errors ``eps`` (``(n,)``, m), write the outputs
-        ``d`` (``(n,)``, V); ``h`` is the sample time (s).
+        ``d`` (``(n,)``, V); ``h`` is the sample time (s). It must not allocate: the
+        time loops that inline it are compiled without numba's reference counting
+        (``_nrt=False``), where an allocation does not compile ("No implementation of
+        function empty"); keep every array it needs in the workspace ``ws``.
 
     ``settings`` is a 1-D float64 array of the structure's constants (filter time
     constants, sizes), passed to both functions as ``cs``.

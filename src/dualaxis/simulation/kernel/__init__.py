@@ -193,13 +193,16 @@ def block_size(nb: int, threads: int) -> int:
     ``MIN_BLOCK`` candidates a block (48 on 2 threads: 2 blocks of 24; 16 stay one block).
     Each block pays a fixed cost per sample (the stages' bookkeeping), which large blocks
     amortise; results do not depend on the block size. Blocks of more than ``LANES``
-    candidates are a multiple of it (the last may be shorter), so that they need no
-    padding (:data:`.loop.LANES`)."""
+    candidates are a multiple of it (the last may be shorter) where that keeps the
+    number of blocks, so that they need no padding (:data:`.loop.LANES`)."""
     n_blocks = max(1, -(-nb // MAX_BLOCK), min(threads, nb // MIN_BLOCK))
     if n_blocks >= threads:
         n_blocks = -(-n_blocks // threads) * threads
     size = max(1, -(-nb // n_blocks))
-    return -(-size // LANES) * LANES if size > LANES else size
+    whole = -(-size // LANES) * LANES
+    # Whole vectors when that keeps the number of blocks (897 on 2 threads: 16 blocks of
+    # 57 stay 57; rounded to 60 they would be 15, one thread's share short).
+    return whole if size > LANES and -(-nb // whole) == n_blocks else size
 
 
 #: No path: zero chords (the path stage is skipped; one compiled signature for all runs).
