@@ -67,6 +67,17 @@ def test_python_dash_m_dualaxis_is_the_console_script():
     )
     assert p.returncode == 0, p.stderr
     assert "Usage: " in p.stdout and "certify" in p.stdout
+    # In the same kind of fresh process: ``import dualaxis`` (every CLI start) loads
+    # neither numba nor importlib.metadata; __version__ still reads the installed one.
+    code = (
+        "import sys, dualaxis; heavy = [m for m in ('numba', 'importlib.metadata') "
+        "if m in sys.modules]; print(heavy, dualaxis.__version__)"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["[]", dualaxis.__version__]
 
 
 # That stdout carries only the JSON is checked on the README's `evaluate --json` command,

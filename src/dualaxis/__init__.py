@@ -23,7 +23,6 @@ Every result object has ``to_dict()`` (strict-JSON-ready). See ``docs/architectu
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers; at run time see __getattr__
@@ -72,11 +71,6 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers; at run time see __get
         tune,
         tune_schedule,
     )
-
-try:
-    __version__ = version("dualaxis")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0"
 
 # The public names and the module of each. They load on first use (PEP 562), so that
 # ``import dualaxis`` -- and every CLI start -- does not pay for numba, scipy and
@@ -196,6 +190,12 @@ __all__ = [
 
 
 def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        # On first use too: importlib.metadata costs ~50 ms of every CLI start.
+        from ._version import package_version
+
+        globals()[name] = version = package_version()
+        return version
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'dualaxis' has no attribute {name!r}")
