@@ -102,6 +102,30 @@ def test_bound_shortcut_returns_what_pycmas_transformation_returns(monkeypatch):
             assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), (bounds, x, a, b)
 
 
+def test_bound_shortcut_stays_out_where_pycma_differs():
+    """A pycma whose transformation is not the one the shortcut reproduces (here: none at
+    all) keeps pycma's own boundary handler."""
+    from types import ModuleType
+
+    fake = ModuleType("cma")
+    assert cmaes._bound_transform(fake) is None
+    fake.BoundTransform = cmaes._import_pycma().BoundTransform
+    fake.transformations = ModuleType("cma.transformations")
+
+    class Copying:  # rebuilds every candidate, as pycma 3 did
+        def __init__(self, bounds):
+            self._lb = self._ub = self._al = self._au = np.zeros(1)
+
+        def __call__(self, x, copy=True):
+            return np.array(x, dtype=float)
+
+    fake.transformations.BoxConstraintsLinQuadTransformation = Copying
+    assert cmaes._bound_transform(fake) is None  # remembered: the same module object
+    other = ModuleType("cma")
+    other.BoundTransform, other.transformations = fake.BoundTransform, fake.transformations
+    assert cmaes._bound_transform(other) is None
+
+
 def test_cmaes_runs_the_same_bits_as_with_pycmas_own_bound_transform():
     _, pycma_cls, _ = _pycma_transforms()
 

@@ -58,13 +58,16 @@ def _import_pycma() -> ModuleType:
         return importlib.import_module("cma")
 
 
-#: The subclass per pycma module object (weakly: a re-imported pycma gets its own).
-_FAST_BOUNDS: weakref.WeakKeyDictionary[ModuleType, type] = weakref.WeakKeyDictionary()
+#: The subclass per pycma module object (weakly: a re-imported pycma gets its own);
+#: ``None`` where this pycma's transformation is not the one the shortcut reproduces.
+_FAST_BOUNDS: weakref.WeakKeyDictionary[ModuleType, type | None] = weakref.WeakKeyDictionary()
 
 
-def _bound_transform(cma: ModuleType) -> type:
+def _bound_transform(cma: ModuleType) -> type | None:
     """pycma's default ``BoundTransform``, with a shortcut for candidates that its
-    transformation maps to themselves.
+    transformation maps to themselves; ``None`` (use pycma's own) if this pycma's
+    transformation does not return such a candidate itself, as pycma 4 does (older
+    versions rebuilt it element by element) or lacks the attributes the shortcut reads.
 
     ``BoxConstraintsLinQuadTransformation`` is the identity on ``[lb + al, ub - au]``
     (about 90 % of the unit box) and pycma applies it to each candidate in Python: five
@@ -75,12 +78,22 @@ def _bound_transform(cma: ModuleType) -> type:
     after two reductions. Every other candidate (NaN included: the comparisons fail) goes
     through pycma's own code, so the run is the same bits (tested against pycma's class).
     """
-    cls = _FAST_BOUNDS.get(cma)
-    if cls is not None:
-        return cls
+    if cma in _FAST_BOUNDS:
+        return _FAST_BOUNDS[cma]
     # The classes of this module object (not of whatever ``cma`` is imported as now).
-    bound_transform = cma.boundary_handler.BoundTransform
-    linquad = cma.transformations.BoxConstraintsLinQuadTransformation
+    try:
+        bound_transform = cma.BoundTransform
+        linquad = cma.transformations.BoxConstraintsLinQuadTransformation
+        probe = linquad([[0.0, 1.0]])
+        inside = np.full(len(probe._lb), 0.5)
+        usable = probe(inside) is inside and all(
+            isinstance(getattr(probe, a, None), np.ndarray) for a in ("_lb", "_ub", "_al", "_au")
+        )
+    except (AttributeError, TypeError, ValueError):
+        usable = False
+    if not usable:
+        _FAST_BOUNDS[cma] = None
+        return None
 
     class _LinQuad(linquad):  # type: ignore[misc, valid-type]
         def initialize(self, length: int | None = None) -> None:
@@ -209,7 +222,9 @@ class CMAES(Optimizer):
             randn=lambda lam, n: rng.standard_normal((lam, n)),
             bounds=[0.0, 1.0],
         )
-        opts.setdefault("BoundaryHandler", _bound_transform(cma))
+        fast_bounds = _bound_transform(cma)
+        if fast_bounds is not None:
+            opts.setdefault("BoundaryHandler", fast_bounds)
         if popsize is not None:
             opts["popsize"] = int_setting(popsize, f"{p}.popsize", 2)
         # Kept for restarts: a fresh pycma instance with the same options.
