@@ -87,6 +87,30 @@ def test_uncommanded_axis_is_scored_on_its_own_step_or_held():
     assert hold.fitness[0] == pytest.approx(hold.fitness[1], rel=1e-12)
 
 
+@pytest.mark.parametrize("angle", [0.0, 15.0, 90.0, -90.0])
+@pytest.mark.parametrize("uncommanded", ["step", "hold"])
+def test_own_steps_are_the_extra_simulations_the_fitness_runs(monkeypatch, angle, uncommanded):
+    """``Fitness.own_steps`` (which the schedule orders its angles by) names exactly the
+    extra step simulations ``evaluate_fitness`` runs, with their angles."""
+    import dualaxis.simulation as sim
+
+    system = DualAxisSystem(*PRESETS["paper-xy-ideal"], sample_time=1e-3)
+    fit = Fitness(uncommanded=uncommanded)
+    sc = StepScenario(angle, 1.0, 0.5)
+    angles: list[float] = []
+    real = sim.simulate_metrics
+
+    def counting(system, params, scenario, **kw):
+        angles.append(math.degrees(scenario.theta))
+        return real(system, params, scenario, **kw)
+
+    monkeypatch.setattr(sim, "simulate_metrics", counting)
+    evaluate_fitness(system, GOOD[None, :], sc, fit)
+    assert angles[0] == pytest.approx(angle)
+    assert angles[1:] == sorted(fit.own_steps(sc).values())
+    assert len(angles) == 1 + (uncommanded == "step" and angle in (0.0, 90.0, -90.0))
+
+
 def test_penalty_mode_uses_the_certificate():
     comp = NeuralCompensator()
     system = DualAxisSystem(*PRESETS["paper-xy-ideal"], sample_time=1e-3, compensator=comp)

@@ -186,6 +186,16 @@ class Fitness:
         d["constraint_weights"] = list(self.constraint_weights)
         return d
 
+    def own_steps(self, scenario: StepScenario) -> dict[str, float]:
+        """``{axis: angle_deg}`` of the axes this fitness scores on a step of their own for
+        ``scenario``: the axes the move does not command (final target exactly 0, as the
+        metrics decide ``commanded``) with ``uncommanded = "step"``, each costing one
+        more closed-loop simulation per candidate (X along 0 deg, Y along 90 deg)."""
+        if self.uncommanded != "step":
+            return {}
+        tx, ty = scenario.targets
+        return {a: own for a, own, tg in (("x", 0.0, tx), ("y", 90.0, ty)) if tg == 0.0}
+
     def certified(self, certificate) -> np.ndarray:
         """``(B,)`` bool: the certificate this fitness uses passes (``g1..g3 < 1`` for
         ``"paper"``, ``loop_gain < 1`` for ``"loop"``)."""
@@ -296,12 +306,13 @@ def _evaluate(system, p, scenario, fit, engine, with_certificate, nominal) -> Fi
     err = (m.x.steady_state_error + m.y.steady_state_error) / tol
     tr = np.zeros(p.shape[0])
     os_ = np.zeros(p.shape[0])
-    for name, own_angle in (("x", 0.0), ("y", 90.0)):
+    own_steps = fit.own_steps(scenario)
+    for name in ("x", "y"):
         ax = getattr(m, name)
         if not np.all(ax.commanded):
-            if fit.uncommanded == "hold":
+            if name not in own_steps:  # "hold": only its deviation (in Err) counts
                 continue
-            own = StepScenario(own_angle, scenario.amplitude, scenario.duration)
+            own = StepScenario(own_steps[name], scenario.amplitude, scenario.duration)
             ax = getattr(simulate_metrics(system, p, own, engine=engine), name)
             err = err + ax.steady_state_error / tol
         rise = np.where(np.isfinite(ax.rise_time), ax.rise_time, 2.0 * tf)

@@ -234,11 +234,10 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
 
 
 def _relative_cost(job: dict[str, Any]) -> int:
-    """2 for an angle with an uncommanded axis that the fitness scores on a step of its
-    own (``uncommanded = "step"``: one more simulation per candidate), else 1."""
-    fitness = job["problem"]["fitness"]
-    tx, ty = StepScenario(job["angle_deg"], 1.0, 1.0).targets
-    return 2 if fitness.uncommanded == "step" and (tx == 0.0 or ty == 0.0) else 1
+    """Closed-loop simulations per candidate at the job's angle: 1, plus one for each
+    axis the fitness scores on a step of its own (:meth:`Fitness.own_steps`)."""
+    scenario = StepScenario(job["angle_deg"], 1.0, job["problem"]["duration"])
+    return 1 + len(job["problem"]["fitness"].own_steps(scenario))
 
 
 def _run_in_workers(
