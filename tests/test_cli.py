@@ -2,6 +2,7 @@
 and every error path as the user meets it — exit status 2 and one line naming the
 problem. The console entry point as a real subprocess: ``tests/test_entry_point.py``."""
 
+import gc
 import json
 import sys
 import tomllib
@@ -458,9 +459,29 @@ def test_main_never_shows_a_traceback(monkeypatch, capsys, exc, code, msg):
     def boom():
         raise exc
 
+    monkeypatch.setattr(gc, "freeze", lambda: None)  # this process goes on
     monkeypatch.setattr(sys.modules["dualaxis.cli.app"], "app", boom)
     with pytest.raises(SystemExit) as e:
         main()
     assert e.value.code == code
     out, err = capsys.readouterr()
     assert out == "" and msg in err and "Traceback" not in err
+
+
+def test_main_freezes_the_heap_before_the_interpreter_exits(monkeypatch):
+    """Whatever the command's outcome, ``main`` freezes the heap last, so that the
+    interpreter's final garbage collections (0.2 s with numba loaded) skip it."""
+    calls: list[str] = []
+    monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+    for outcome in (None, DesignError("bad thing")):
+
+        def command(outcome=outcome):
+            calls.append("command")
+            if outcome is not None:
+                raise outcome
+            sys.exit(0)
+
+        monkeypatch.setattr(sys.modules["dualaxis.cli.app"], "app", command)
+        with pytest.raises(SystemExit):
+            main()
+    assert calls == ["command", "freeze"] * 2

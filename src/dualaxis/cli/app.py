@@ -10,6 +10,7 @@ stopped and no partial output is left (a staged result directory is removed).
 from __future__ import annotations
 
 import contextlib
+import gc
 import signal
 import sys
 import warnings
@@ -211,3 +212,9 @@ def main() -> None:
             soft_wrap=True,
         )
         sys.exit(70)
+    finally:
+        # Every object is left to the OS at exit: frozen, the interpreter's final garbage
+        # collections skip them. With numba's compiled code loaded those collections took
+        # ~0.2 s of each command (a process that called one cached njit function: exit
+        # 0.24 s, 0.03 s frozen); outputs are already written and closed by then.
+        gc.freeze()
