@@ -207,6 +207,107 @@ def test_schedule_hands_out_the_costliest_angles_first_and_returns_them_in_order
     assert submitted == angles  # no extra simulation: angle order
 
 
+def test_idle_workers_cpus_are_lent_to_the_angles_still_running():
+    """Once fewer angles are left than workers, each running angle gets the kernel
+    threads of the idle workers (at most the cap); before that, one each."""
+    from concurrent.futures import Future
+    from types import SimpleNamespace
+
+    from dualaxis.tuning.schedule import _lend_idle_cpus
+
+    def futures(done: int, left: int) -> list[Future]:
+        out = [Future() for _ in range(done + left)]
+        for f in out[:done]:
+            f.set_result(None)
+        return out
+
+    for workers, done, left, cap, want in [
+        (2, 10, 3, 8, 1),  # more left than workers: unchanged
+        (2, 11, 2, 8, 1),  # as many: unchanged
+        (2, 12, 1, 8, 2),
+        (2, 12, 1, 1, 1),  # the cap: DUALAXIS_THREADS=1 in the main process
+        (4, 5, 3, 8, 1),
+        (4, 6, 2, 8, 2),
+        (4, 7, 1, 8, 4),
+        (4, 7, 1, 3, 3),
+        (3, 13, 0, 8, 1),  # nothing left: unchanged
+    ]:
+        share = SimpleNamespace(value=1)
+        _lend_idle_cpus(share, futures(done, left), workers, cap)
+        assert share.value == want, (workers, done, left, cap)
+
+
+def test_a_worker_follows_the_threads_lent_to_it_and_gets_the_same_result(monkeypatch):
+    """The worker's tune callback sets the kernel's thread count from the shared value
+    each generation; the tuned parameters are the same bits on one thread or two."""
+    from types import SimpleNamespace
+
+    from dualaxis.simulation.kernel.threads import get_threads, set_threads
+    from dualaxis.tuning import schedule as sched_mod
+
+    job = {
+        "angle_deg": 30.0,
+        "seed": 4,
+        "problem": {"compensator": "neural", "duration": 0.5, "fitness": Fitness()},
+        "tune": {"optimizer": "ep", "generations": 2, "n_parents": 8, "n_offspring": 2},
+    }
+    saved = get_threads()
+    try:
+        set_threads(1)
+        alone = sched_mod._tune_one(job)  # the main process: no share, threads untouched
+        assert get_threads() == 1
+        monkeypatch.setattr(sched_mod, "_THREAD_SHARE", SimpleNamespace(value=2))
+        lent = sched_mod._tune_one(job)
+        assert get_threads() == 2
+    finally:
+        set_threads(saved)
+    np.testing.assert_array_equal(alone.params, lent.params)
+    assert alone.fitness == lent.fitness
+
+
+def test_schedule_workers_get_the_share_and_the_main_process_lends_it(monkeypatch):
+    """The pool's initializer hands each worker the shared thread count (starting at 1)
+    and registers the quick exit; the main process revisits the share after every
+    finished angle, with its own thread count as the cap."""
+    import atexit
+    import gc
+    from concurrent.futures import Future
+
+    from dualaxis.simulation.kernel.threads import get_threads
+    from dualaxis.tuning import schedule as sched_mod
+
+    made: dict = {}
+    lent: list = []
+
+    class InProcessPool:
+        def __init__(self, *args, initializer=None, initargs=(), **kwargs):
+            made["initializer"], made["initargs"] = initializer, initargs
+
+        def submit(self, fn, job):
+            fut: Future = Future()
+            fut.set_result(fn(job))
+            return fut
+
+        def shutdown(self, wait=True, cancel_futures=False):
+            pass
+
+    registered: list = []
+    monkeypatch.setattr(atexit, "register", registered.append)
+    monkeypatch.setattr(sched_mod.signal, "signal", lambda *args: None)  # keep pytest's Ctrl-C
+    monkeypatch.setattr(sched_mod, "ProcessPoolExecutor", InProcessPool)
+    monkeypatch.setattr(
+        sched_mod, "_lend_idle_cpus", lambda share, futs, w, cap: lent.append((share, w, cap))
+    )
+    monkeypatch.setattr(sched_mod, "_THREAD_SHARE", None)
+    kw = {"optimizer": "ep", "generations": 1, "n_parents": 4, "n_offspring": 2}
+    tune_schedule([0.0, 30.0, 60.0], workers=2, duration=0.5, seed=1, **kw)
+    (share,) = made["initargs"]
+    assert share.value == 1
+    assert lent == [(share, 2, get_threads())] * 3
+    made["initializer"](share)
+    assert sched_mod._THREAD_SHARE is share and registered == [gc.freeze]
+
+
 def test_parse_angles():
     np.testing.assert_allclose(parse_angles("-90:90:15"), np.arange(-90, 91, 15))
     np.testing.assert_allclose(parse_angles("30,0,15"), [0, 15, 30])

@@ -3,14 +3,16 @@ and interpolate the tuned gains by tangent angle (:class:`GainSchedule`)."""
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import gc
 import json
 import math
 import multiprocessing
 import os
 import signal
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Unpack
@@ -23,6 +25,7 @@ from ..io.atomic import atomic_write_text
 from ..io.jsonio import dumps, finite_or_none
 from ..scenarios import StepScenario
 from ..seeds import spawn_seeds
+from ..simulation.kernel.threads import get_threads, set_threads
 from .problem import TuningProblem, default_form
 from .result import package_versions
 from .tune import TuneOptions, check_certifiable, optimizer_settings, tune
@@ -175,10 +178,25 @@ class AngleResult:
         return self.summary
 
 
+#: In a worker process: the kernel threads the schedule lends each running angle, a
+#: shared ``multiprocessing`` integer that the main process raises as the last angles run
+#: (:func:`_lend_idle_cpus`); ``None`` in the main process.
+_THREAD_SHARE: Any = None
+
+
+def _follow_thread_share(record: Any) -> None:
+    """``tune`` callback in a worker: run the kernel on as many threads as the schedule
+    lends this angle now (read once a generation). The thread count changes no result."""
+    if _THREAD_SHARE is not None:
+        n = int(_THREAD_SHARE.value)
+        if n >= 1 and n != get_threads():
+            set_threads(n)
+
+
 def _tune_one(job: dict[str, Any]) -> AngleResult:
     """Worker: tune one angle and return a light, picklable summary."""
     problem = TuningProblem.paper(job["angle_deg"], **job["problem"])
-    r = tune(problem, seed=job["seed"], **job["tune"])
+    r = tune(problem, seed=job["seed"], callback=_follow_thread_share, **job["tune"])
     verdicts = r.evaluation.verdicts
     return AngleResult(
         angle_deg=job["angle_deg"],
@@ -197,10 +215,26 @@ def _tune_one(job: dict[str, Any]) -> AngleResult:
 MAX_ANGLES = 1000
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the main process's to handle (it stops the workers);
-    a worker that got it too would print a traceback of its own."""
+def _init_worker(thread_share: Any) -> None:
+    """Worker initializer: Ctrl-C is the main process's to handle (it stops the workers;
+    a worker that got it too would print a traceback of its own), the kernel follows the
+    threads the schedule lends (:func:`_follow_thread_share`), and the exit is quick."""
+    global _THREAD_SHARE
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _THREAD_SHARE = thread_share
+    # At exit the heap goes to the OS as it is: frozen, the interpreter's final garbage
+    # collections skip it (with numba loaded they took ~0.2 s, which the schedule waited for).
+    atexit.register(gc.freeze)
+
+
+def _lend_idle_cpus(thread_share: Any, futures: list[Future], workers: int, cap: int) -> None:
+    """Give the CPUs of idle workers to the angles still running: once fewer angles are
+    left than workers, each gets ``workers // left`` kernel threads (at most ``cap``, the
+    threads a tune in this process would use). Without this the schedule ended with one
+    angle on one CPU and the other idle (13 angles on 2 workers: 1.4 s of 15 s)."""
+    left = sum(not f.done() for f in futures)
+    if 0 < left < workers:
+        thread_share.value = max(1, min(cap, workers // left))
 
 
 @contextlib.contextmanager
@@ -241,7 +275,10 @@ def _relative_cost(job: dict[str, Any]) -> int:
 
 
 def _run_in_workers(
-    jobs: list[dict[str, Any]], workers: int, on_result: Callable[[AngleResult], None]
+    jobs: list[dict[str, Any]],
+    workers: int,
+    on_result: Callable[[AngleResult], None],
+    cap: int = 1,
 ) -> None:
     """Tune ``jobs`` in ``workers`` spawned processes, calling ``on_result`` with each
     result as it finishes.
@@ -249,22 +286,28 @@ def _run_in_workers(
     The costliest jobs are handed out first (:func:`_relative_cost`): in angle order
     the 13-angle schedule ended with +90 deg (an extra simulation per candidate, 2.9 s
     against 1.7 s for the others) running alone on one worker. Each job carries its own
-    seed, so the order changes no result.
+    seed, so the order changes no result. Once fewer jobs are left than workers, the
+    idle workers' CPUs are lent to the running jobs' kernels (:func:`_lend_idle_cpus`,
+    at most ``cap`` threads each).
 
     An exception in this thread while waiting — Ctrl-C (KeyboardInterrupt), the CLI's
     SIGTERM handler, an error raised by ``on_result`` or by a worker — terminates the
     workers at once instead of waiting for every queued angle.
     """
-    # "spawn", not fork: the kernel's OpenMP threads make fork() unsafe.
+    # "spawn", not fork: fork() would copy none of this process's threads (the kernel's
+    # pool, OpenBLAS's), and a lock one of them holds would stay held in the child.
     ctx = multiprocessing.get_context("spawn")
+    workers = min(workers, len(jobs))
+    share = ctx.RawValue("i", 1)  # one writer (this thread); a worker reads an int
     pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(jobs)), mp_context=ctx, initializer=_ignore_sigint
+        max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=(share,)
     )
     try:
         with _sigint_ignored():  # the workers start during submit
             order = sorted(jobs, key=_relative_cost, reverse=True)  # stable: angle order
             futures = [pool.submit(_tune_one, j) for j in order]
         for fut in as_completed(futures):
+            _lend_idle_cpus(share, futures, workers, cap)
             on_result(fut.result())
     except BaseException:
         _stop_workers(pool)
@@ -383,6 +426,7 @@ def tune_schedule(
         # Processes x threads: each worker runs the kernel on one thread and OpenBLAS on
         # one thread, so that `workers` processes use `workers` CPUs (docs/performance.md).
         single = {"DUALAXIS_THREADS": "1", "NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+        cap = get_threads()  # what a tune in this process uses: the most lent to an angle
         saved = {k: os.environ.get(k) for k in single}
         os.environ.update(single)
 
@@ -392,7 +436,7 @@ def tune_schedule(
                 progress(out.angle_deg, out)
 
         try:
-            _run_in_workers(jobs, workers, collect)
+            _run_in_workers(jobs, workers, collect, cap)
         finally:
             for var, old in saved.items():
                 if old is None:
