@@ -900,6 +900,45 @@ def test_paper_screen_gives_the_certificates_verdicts(deg, platform, proofs, mon
     assert 0 < np.sum(certified) < np.sum(nominal) < p.shape[0]  # every outcome occurs
 
 
+@pytest.mark.parametrize("platform", ["watch-polisher", "paper-xy", "third-order"])
+@pytest.mark.parametrize("compensator", ["none", "neural"])
+def test_nominal_screen_gives_nominal_stables_verdicts(platform, compensator, monkeypatch):
+    """The filter's nominal stability from the compiled bounded roots is exactly
+    nominal_stable's, with every outcome occurring (zero and cancelling gains included);
+    and so it is when the bounds decide nothing and every row takes LAPACK's roots."""
+    from dualaxis.stability import screen
+    from dualaxis.stability.screen import nominal_screen
+
+    rng = np.random.default_rng(len(platform) + 7 * len(compensator))
+    if platform == "third-order":
+        px = Plant((2.0,), (1.0, 3.0, 2.0, 0.0), name="third")
+        plants, base = (px, WP[1]), np.r_[2.0, 0.5, 1.0, CASE4_2]
+    elif platform == "paper-xy":
+        plants, base = XY, np.r_[TABLE1_X, TABLE1_Y] * 1e4
+    else:
+        plants, base = WP, np.r_[CASE4_1, CASE4_2]
+    comp = NeuralCompensator() if compensator == "neural" else NoCompensator()
+    system = DualAxisSystem(*plants, sample_time=H, compensator=comp)
+    p = _screen_population(rng, 600, base)[:, : 6 + system.compensator.n_params]
+    p[:5, :6] = 0.0  # no control at all: a root on the unit circle
+    p[5:10, 2] = p[5:10, 5] = 0.0  # PI only
+    p[10:15, :3] *= 1e3  # far too much gain
+    # A slow root near the margin -min_decay = -1e-6 1/s: the PI zero at -ki/kp.
+    p[15:75, 1] = p[15:75, 0] * np.logspace(-8, -4, 60)
+    p[75:135, 4] = p[75:135, 3] * np.logspace(-8, -4, 60)
+    with np.errstate(all="ignore"):
+        ref = np.all(nominal_stable(system, p), axis=1)
+        assert np.array_equal(nominal_screen(system, p), ref)
+        assert 0 < np.sum(ref) < p.shape[0]
+
+        def undecided(cx, wx, cy, wy, h, md, b0, b1, state):
+            pass  # leaves every row UNSURE
+
+        monkeypatch.setattr(screen, "_nominal_axes", undecided)
+        assert np.array_equal(nominal_screen(system, p), ref)
+        assert nominal_screen(system, p[:0]).shape == (0,)
+
+
 def test_screen_roots_lie_within_their_bounds_of_lapacks():
     """The screen's compiled roots (balanced Francis QR) are within their error bounds of
     LAPACK's (numpy's eigvals), including graded coefficients over ten decades; a cluster

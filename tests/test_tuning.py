@@ -8,6 +8,7 @@ import pytest
 from dualaxis.errors import DesignError
 from dualaxis.fitness import Fitness
 from dualaxis.io.design import load_design, save_design
+from dualaxis.stability import nominal_stable
 from dualaxis.tuning import (
     GainSchedule,
     TuningProblem,
@@ -306,6 +307,21 @@ def test_schedule_workers_get_the_share_and_the_main_process_lends_it(monkeypatc
     assert lent == [(share, 2, get_threads())] * 3
     made["initializer"](share)
     assert sched_mod._THREAD_SHARE is share and registered == [gc.freeze]
+
+
+def test_the_filter_without_a_certificate_is_nominal_stability():
+    """TuningProblem.feasible of a problem without compensator parameters (no
+    certificate to check) keeps exactly the nominally stable, finite candidates."""
+    problem = TuningProblem.paper(15.0, "none")
+    rng = np.random.default_rng(8)
+    lo, hi = problem.bounds.lower, problem.bounds.upper
+    x = np.exp(rng.uniform(np.log(lo), np.log(hi), (800, lo.size)))
+    x[:3] = np.nan
+    with np.errstate(all="ignore"):
+        ref = np.all(nominal_stable(problem.system, np.nan_to_num(x)), axis=1)
+    ref[:3] = False
+    got = problem.feasible(x)
+    assert np.array_equal(got, ref) and 0 < np.sum(got) < x.shape[0]
 
 
 def test_parse_angles():

@@ -5,7 +5,9 @@ stable and whether the paper's conditions ``g1, g2, g3 < 1`` hold: the same verd
 ``nominal_stable`` and ``certify(..., paper_only=True).paper_certified``, bit for bit,
 but computing a full H-infinity sweep only for the few candidates it cannot decide
 otherwise. The tuner only needs the verdict (``TuningProblem.feasible``); ``certify`` is
-still what reports the numbers.
+still what reports the numbers. :func:`nominal_screen` is steps 1-2 alone: the filter's
+nominal stability where no certificate is checked (no compensator parameters, or a
+penalised certificate), ``nominal_stable``'s verdicts bit for bit.
 
 How each candidate is decided
 -----------------------------
@@ -55,7 +57,8 @@ the proofs, and the fast pass with the exact path.
 
 Files: :mod:`.screen_fast` (steps 1-3, compiled), :mod:`.screen_decide` (the conditions,
 the coarse bound and the upper bounds to prove, compiled), :mod:`.circle_bounds` (the
-proofs on the unit circle), this module (the exact path and :func:`paper_screen`).
+proofs on the unit circle), this module (the exact path, :func:`paper_screen` and
+:func:`nominal_screen`).
 """
 
 from __future__ import annotations
@@ -85,13 +88,14 @@ from .screen_fast import (
     _LIN,
     _fast_axes,
     _fast_decide,
+    _nominal_axes,
     _zero_points,
     _zeros_s,
 )
 from .small_gain import angle_weights, paper_conditions
 from .sweep import _grid, grid_size
 
-__all__ = ["paper_screen"]
+__all__ = ["nominal_screen", "paper_screen"]
 
 #: Whether to try the upper-bound proofs (the tests switch them off to check the
 #: full-sweep path on every candidate).
@@ -363,6 +367,40 @@ def _angle_weights(theta: Any) -> tuple[float, float, float]:
             _WEIGHTS.clear()
         _WEIGHTS[key] = out
     return out
+
+
+def nominal_screen(
+    system: DualAxisSystem, params: Any, *, min_decay: float = MIN_DECAY
+) -> np.ndarray:
+    """``(B,)`` bool: both PID loops nominally stable, the paper's step ii.
+
+    The same values as ``nominal_stable(system, params).all(axis=1)``, bit for bit, from
+    the screen's compiled roots with bounds (steps 1-2 of the module docstring, on the
+    kernel's threads); LAPACK's roots only for the candidates those bounds leave unsure.
+    What the tuner's filter uses where it checks no certificate (measured on the paper
+    tune's 42,197 candidates: 0.08 s on two threads against 0.46 s through LAPACK)."""
+    from ..simulation.kernel.threads import get_threads, run_blocks
+
+    p = system.check_params(params)
+    nb = p.shape[0]
+    h = float(system.sample_time)
+    md = float(min_decay)
+    loops = _loops(system, p)
+    (_, cx, wx), (_, cy, wy) = loops
+    state = np.full(nb, UNSURE, np.int8)
+
+    def run(b0: int, b1: int) -> None:
+        i0, i1 = np.int64(b0 * _BLOCK), np.int64(min(nb, b1 * _BLOCK))
+        _nominal_axes(cx, wx, cy, wy, h, md, i0, i1, state)
+
+    run_blocks(run, -(-nb // _BLOCK), get_threads())
+    nominal = state == 1
+    unsure = np.flatnonzero(state == UNSURE)
+    if unsure.size:
+        sub = [(hn[unsure], ch[unsure], wp[unsure]) for hn, ch, wp in loops]
+        sumx, sumy = _summaries(sub, h, md)
+        nominal[unsure] = sumx[0].stable & sumy[0].stable
+    return nominal
 
 
 def paper_screen(

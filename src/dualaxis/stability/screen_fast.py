@@ -120,6 +120,75 @@ def _sq_into(p, b, n, stab, q):  # pragma: no cover - compiled
         ek *= 2.0
 
 
+@njit(cache=True, inline="always")
+def _finite_and_posed(char, wp, b):  # pragma: no cover - compiled
+    """False where ``summarise_roots`` finds loop ``b`` unstable without its roots: a
+    coefficient not finite (roots NaN, growth inf) or an ill-posed loop (growth inf)."""
+    for i in range(char.shape[1]):
+        if not np.isfinite(char[b, i]):
+            return False
+    return bool(wp[b])
+
+
+@njit(cache=True, inline="always")
+def _bounded_roots(char, b, a, dwork, wr, wi, err):  # pragma: no cover - compiled
+    """The roots of row ``b`` of ``char`` in ``wr``, ``wi`` with error bounds ``err``
+    (:func:`.roots.approx_roots`), and their number; 0 where LAPACK's are needed (a
+    constant, a root exactly at ``w = 0``, a cluster or a failed iteration)."""
+    m = char.shape[1]
+    lead = 0
+    while lead < m and char[b, lead] == 0.0:
+        lead += 1
+    n = m - 1 - lead
+    if n < 1 or char[b, m - 1] == 0.0:
+        return 0
+    if not approx_roots(char[b], lead, m, a, dwork, wr, wi, err):
+        return 0
+    return n
+
+
+@njit(cache=True, inline="always")
+def _nominal_axis(char, wp, b, h, md, a, dwork, wr, wi, err):  # pragma: no cover - compiled
+    """Nominal stability of loop ``b`` from its bounded roots (steps 1-2 of
+    :mod:`.screen`): 0 unstable, 1 stable (every root's growth below ``-md`` at its
+    bound), 2 not sure."""
+    if not _finite_and_posed(char, wp, b):
+        return 0
+    n = _bounded_roots(char, b, a, dwork, wr, wi, err)
+    if n == 0:
+        return 2
+    top = -np.inf
+    for i in range(n):
+        ok, re, _, dre, _ = _s_bounds(wr[i], wi[i], err[i], h)
+        if not ok:
+            return 2
+        if re - dre > -md:
+            return 0  # surely a root with growth >= -md
+        top = max(top, re + dre)
+    return 1 if top < -md else 2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _nominal_axes(charx, wpx, chary, wpy, h, md, b0, b1, state):  # pragma: no cover - compiled
+    """Nominal stability of both axis loops of candidates ``b0 .. b1-1``: ``state[b]`` is
+    ``UNSTABLE``, 1 (both stable) or ``UNSURE`` (LAPACK's roots are needed)."""
+    m = max(charx.shape[1], chary.shape[1])
+    a = np.empty((m, m))
+    dwork, wr, wi, err = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    for b in range(b0, b1):
+        sx = _nominal_axis(charx, wpx, b, h, md, a, dwork, wr, wi, err)
+        if sx == 0:
+            state[b] = UNSTABLE
+            continue
+        sy = _nominal_axis(chary, wpy, b, h, md, a, dwork, wr, wi, err)
+        if sy == 0:
+            state[b] = UNSTABLE
+        elif sx == 2 or sy == 2:
+            state[b] = UNSURE
+        else:
+            state[b] = 1
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _fast_axis(
     char, hnum, wp, b, zw, zpts, qn, stab, h, md, lin, a, dwork, wr, wi, err, qd, pts, dpts,
@@ -135,24 +204,16 @@ def _fast_axis(
     the same for every row), ``zpts`` the distinct grid points of their s-equivalents
     (``hi`` excluded), ``qn`` the numerator's squared-magnitude polynomial."""
     m = char.shape[1]
-    for i in range(m):
-        if not np.isfinite(char[b, i]):
-            return 0, 0.0, 0.0, 0.0, 0.0  # roots NaN, growth inf: unstable
-    if not wp[b]:
-        return 0, 0.0, 0.0, 0.0, 0.0  # ill-posed: growth inf
+    if not _finite_and_posed(char, wp, b):
+        return 0, 0.0, 0.0, 0.0, 0.0
     nonzero = False
     for i in range(hnum.shape[1]):
         if hnum[b, i] != 0.0:
             nonzero = True
     if not nonzero:
         return 2, 0.0, 0.0, 0.0, 0.0  # a zero numerator: its norm is 0, not swept
-    lead = 0
-    while lead < m and char[b, lead] == 0.0:
-        lead += 1
-    n = m - 1 - lead
-    if n < 1 or char[b, m - 1] == 0.0:
-        return 2, 0.0, 0.0, 0.0, 0.0  # a constant, or a root exactly at w = 0
-    if not approx_roots(char[b], lead, m, a, dwork, wr, wi, err):
+    n = _bounded_roots(char, b, a, dwork, wr, wi, err)
+    if n == 0:
         return 2, 0.0, 0.0, 0.0, 0.0
     hi = math.pi / h
     top = -np.inf

@@ -16,7 +16,7 @@ from ..optim import Bounds, reflect_unit
 from ..platforms import PLATFORMS, get_platform
 from ..scenarios import StepScenario
 from ..stability import certify, nominal_stable
-from ..stability.screen import paper_screen
+from ..stability.screen import nominal_screen, paper_screen
 from ..system import DualAxisSystem
 from .bounds import default_bounds
 from .contour_objective import ContourObjective, step_violation
@@ -165,7 +165,8 @@ class TuningProblem:
                 # with the roots computed once and most H-infinity sweeps skipped.
                 out[ok] = paper_screen(self.system, x[ok], self.angles)[1]
             else:
-                out[ok] = np.all(nominal_stable(self.system, x[ok]), axis=1)
+                # nominal_stable's verdicts, bit for bit, from compiled bounded roots.
+                out[ok] = nominal_screen(self.system, x[ok])
                 if check and np.any(out):
                     cert = certify(
                         self.system,
