@@ -7,7 +7,9 @@ Figures (each measured in a fresh process, ``--repeat`` times, medians printed):
   neural compensator; with its split between the compiled simulation, the stability
   filter ``TuningProblem.feasible`` (nominal stability and certificate), nominal
   stability recomputed in the fitness evaluation, and the rest (optimiser, fitness
-  arithmetic).
+  arithmetic); and the filter's nominal part, measured by replaying the screened
+  candidates through ``nominal_screen`` after the tune, so that the certificate's own
+  share is the filter less that.
 * ``cmaes``: the default tune (``tune(problem)``: IPOP-CMA-ES, the paper's budget of
   17,500 evaluations) of the same problem; ``--popsize N`` times it with another initial
   population.
@@ -102,6 +104,7 @@ def paper_tune(generations: int = 25, n_parents: int = 100, duration: float = 3.
     """The paper-sized EP tune with its time split; returns a dict of figures."""
     from dualaxis import fitness
     from dualaxis.tuning import TuningProblem, tune
+    from dualaxis.tuning import problem as problem_mod
 
     problem = TuningProblem.paper(15.0, "neural", duration=duration)
     targets = [
@@ -109,17 +112,31 @@ def paper_tune(generations: int = 25, n_parents: int = 100, duration: float = 3.
         (TuningProblem, "feasible", "filter"),
         (fitness, "nominal_stable", "eval_nominal"),
     ]
-    with timed_calls(targets) as spent:
-        c0, t0 = time.process_time(), time.perf_counter()
-        res = tune(
-            problem,
-            optimizer="ep",
-            generations=generations,
-            n_parents=n_parents,
-            n_offspring=7,
-            seed=0,
-        )
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    # The candidates the filter screens, kept (by reference) to replay nominal stability.
+    screened: list = []
+    screen = getattr(problem_mod, "paper_screen", None)
+    if screen is not None:
+
+        def recording(system, params, theta, _screen=screen, **kw):
+            screened.append(params)
+            return _screen(system, params, theta, **kw)
+
+        problem_mod.paper_screen = recording
+    try:
+        with timed_calls(targets) as spent:
+            c0, t0 = time.process_time(), time.perf_counter()
+            res = tune(
+                problem,
+                optimizer="ep",
+                generations=generations,
+                n_parents=n_parents,
+                n_offspring=7,
+                seed=0,
+            )
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    finally:
+        if screen is not None:
+            problem_mod.paper_screen = screen
     # The final evaluation of the best design is not part of the filter/kernel split.
     out = {"wall": wall, "cpu": cpu, **spent}
     for k in ("kernel", "filter", "eval_nominal"):
@@ -130,6 +147,19 @@ def paper_tune(generations: int = 25, n_parents: int = 100, duration: float = 3.
     out["evaluations"] = res.optimization.evaluations
     out["generations"] = res.optimization.generation
     out["params"] = repr(res.params.tolist())
+    # The filter decides nominal stability and the certificate in one compiled pass. Its
+    # nominal part, measured: the same candidates through nominal_screen (the same
+    # compiled roots, the certificate left out), replayed after the tune; trees without
+    # nominal_screen print no split.
+    try:
+        from dualaxis.stability.screen import nominal_screen
+    except ImportError:
+        nominal_screen = None
+    if nominal_screen is not None and screened:
+        t0 = time.perf_counter()
+        for x in screened:
+            nominal_screen(problem.system, x)
+        out["filter_nominal"] = time.perf_counter() - t0
     return out
 
 
@@ -312,6 +342,14 @@ def main() -> None:
                         f"{n} evaluations, kernel {n * 3000 / _med(runs, 'kernel') / 1e6:.0f} M "
                         "candidate-steps/s"
                     )
+                    if all("filter_nominal" in r for r in runs):
+                        nom = _med(runs, "filter_nominal")
+                        cert = _med(runs, "filter") - nom
+                        print(
+                            f"    {'':9s} filter = nominal stability {nom:.2f} s (the same "
+                            f"candidates through nominal_screen, replayed) + the certificate "
+                            f"{cert:.2f} s ({100 * cert / w:.0f} % of the tune)"
+                        )
         same = {
             r["params"] for name, _ in trees for c in conditions for r in results[(figure, name, c)]
         }
