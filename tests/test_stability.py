@@ -859,6 +859,16 @@ def test_compiled_magnitude_sweep_equals_numpy(variable):
     np.testing.assert_allclose(got, ref, rtol=1e-12)
 
 
+def _screen_platform(platform):
+    """The screen tests' plants and PID gains to scatter candidates around."""
+    if platform == "third-order":
+        px = Plant((2.0,), (1.0, 3.0, 2.0, 0.0), name="third")
+        return (px, WP[1]), np.r_[2.0, 0.5, 1.0, CASE4_2]
+    if platform == "paper-xy":
+        return XY, np.r_[TABLE1_X, TABLE1_Y] * 1e4
+    return WP, np.r_[CASE4_1, CASE4_2]
+
+
 def _screen_population(rng, nb, base):
     pid = np.exp(rng.uniform(np.log(0.3), np.log(3.0), (nb, 6))) * np.asarray(base)
     net = rng.normal(size=(nb, 10)) * np.r_[np.full(6, 3.0), np.full(3, 0.02), 0.3]
@@ -880,13 +890,7 @@ def test_paper_screen_gives_the_certificates_verdicts(deg, platform, proofs, mon
         monkeypatch.setattr(screen, "_PROVE", False)
 
     rng = np.random.default_rng(int(deg) + 100)
-    if platform == "third-order":
-        px = Plant((2.0,), (1.0, 3.0, 2.0, 0.0), name="third")
-        plants, base = (px, WP[1]), np.r_[2.0, 0.5, 1.0, CASE4_2]
-    elif platform == "paper-xy":
-        plants, base = XY, np.r_[TABLE1_X, TABLE1_Y] * 1e4
-    else:
-        plants, base = WP, np.r_[CASE4_1, CASE4_2]
+    plants, base = _screen_platform(platform)
     system = DualAxisSystem(*plants, sample_time=H, compensator=NeuralCompensator())
     p = _screen_population(rng, 400, base)
     th = math.radians(deg)
@@ -910,13 +914,7 @@ def test_nominal_screen_gives_nominal_stables_verdicts(platform, compensator, mo
     from dualaxis.stability.screen import nominal_screen
 
     rng = np.random.default_rng(len(platform) + 7 * len(compensator))
-    if platform == "third-order":
-        px = Plant((2.0,), (1.0, 3.0, 2.0, 0.0), name="third")
-        plants, base = (px, WP[1]), np.r_[2.0, 0.5, 1.0, CASE4_2]
-    elif platform == "paper-xy":
-        plants, base = XY, np.r_[TABLE1_X, TABLE1_Y] * 1e4
-    else:
-        plants, base = WP, np.r_[CASE4_1, CASE4_2]
+    plants, base = _screen_platform(platform)
     comp = NeuralCompensator() if compensator == "neural" else NoCompensator()
     system = DualAxisSystem(*plants, sample_time=H, compensator=comp)
     p = _screen_population(rng, 600, base)[:, : 6 + system.compensator.n_params]

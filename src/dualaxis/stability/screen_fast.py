@@ -168,6 +168,17 @@ def _nominal_axis(char, wp, b, h, md, a, dwork, wr, wi, err):  # pragma: no cove
     return 1 if top < -md else 2
 
 
+@njit(cache=True, inline="always")
+def _both_loops(sx, sy):  # pragma: no cover - compiled
+    """A candidate's state from its X and Y loops' (0 unstable, 1 stable, 2 not sure):
+    ``UNSTABLE`` if either is, else ``UNSURE`` if either is, else 1 (both stable)."""
+    if sx == 0 or sy == 0:
+        return UNSTABLE
+    if sx == 2 or sy == 2:
+        return UNSURE
+    return 1
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _nominal_axes(charx, wpx, chary, wpy, h, md, b0, b1, state):  # pragma: no cover - compiled
     """Nominal stability of both axis loops of candidates ``b0 .. b1-1``: ``state[b]`` is
@@ -181,12 +192,7 @@ def _nominal_axes(charx, wpx, chary, wpy, h, md, b0, b1, state):  # pragma: no c
             state[b] = UNSTABLE
             continue
         sy = _nominal_axis(chary, wpy, b, h, md, a, dwork, wr, wi, err)
-        if sy == 0:
-            state[b] = UNSTABLE
-        elif sx == 2 or sy == 2:
-            state[b] = UNSURE
-        else:
-            state[b] = 1
+        state[b] = _both_loops(sx, sy)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -388,12 +394,8 @@ def _fast_axes(
             chary, hnumy, wpy, b, zwy, zpy, qny, sty, h, md, lin, a, dwork, wr, wi, err,
             qdy, pts, dpts, work,
         )  # fmt: skip
-        if sy == 0:
-            state[b] = UNSTABLE
-        elif sx == 2 or sy == 2:
-            state[b] = UNSURE
-        else:
-            state[b] = 1
+        state[b] = _both_loops(sx, sy)
+        if state[b] == 1:
             vals[b, 0], vals[b, 1], vals[b, 2], vals[b, 3] = lowx, estx, lox, dlox
             vals[b, 4], vals[b, 5], vals[b, 6], vals[b, 7] = lowy, esty, loy, dloy
 
