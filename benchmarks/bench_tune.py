@@ -156,6 +156,9 @@ def paper_tune(generations: int = 25, n_parents: int = 100, duration: float = 3.
     except ImportError:
         nominal_screen = None
     if nominal_screen is not None and screened:
+        # Its compiled pass loaded first (~8 ms, once per process): the tune's own first
+        # screen call paid that for the fast pass, inside the filter.
+        nominal_screen(problem.system, screened[0][:1])
         t0 = time.perf_counter()
         for x in screened:
             nominal_screen(problem.system, x)

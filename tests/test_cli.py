@@ -459,7 +459,6 @@ def test_main_never_shows_a_traceback(monkeypatch, capsys, exc, code, msg):
     def boom():
         raise exc
 
-    monkeypatch.setattr(gc, "freeze", lambda: None)  # this process goes on
     monkeypatch.setattr(sys.modules["dualaxis.cli.app"], "app", boom)
     with pytest.raises(SystemExit) as e:
         main()
@@ -468,20 +467,25 @@ def test_main_never_shows_a_traceback(monkeypatch, capsys, exc, code, msg):
     assert out == "" and msg in err and "Traceback" not in err
 
 
-def test_main_freezes_the_heap_before_the_interpreter_exits(monkeypatch):
-    """Whatever the command's outcome, ``main`` freezes the heap last, so that the
-    interpreter's final garbage collections (0.2 s with numba loaded) skip it."""
-    calls: list[str] = []
-    monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+def test_main_freezes_the_heap_when_the_interpreter_exits(monkeypatch):
+    """``main`` registers ``gc.freeze`` to run at exit, once per process, whatever the
+    command's outcome, so that the interpreter's final garbage collections (0.2 s with
+    numba loaded) skip the heap; it does not freeze a caller's heap before then."""
+    import atexit
+
+    app_mod = sys.modules["dualaxis.cli.app"]
+    registered: list = []
+    monkeypatch.setattr(atexit, "register", registered.append)
+    monkeypatch.setattr(app_mod, "_FREEZE_AT_EXIT", [])
+    monkeypatch.setattr(gc, "freeze", lambda: pytest.fail("froze before exit"))
     for outcome in (None, DesignError("bad thing")):
 
         def command(outcome=outcome):
-            calls.append("command")
             if outcome is not None:
                 raise outcome
             sys.exit(0)
 
-        monkeypatch.setattr(sys.modules["dualaxis.cli.app"], "app", command)
+        monkeypatch.setattr(app_mod, "app", command)
         with pytest.raises(SystemExit):
             main()
-    assert calls == ["command", "freeze"] * 2
+    assert registered == [gc.freeze]  # the (stand-in) freeze, once

@@ -908,8 +908,9 @@ def test_paper_screen_gives_the_certificates_verdicts(deg, platform, proofs, mon
 @pytest.mark.parametrize("compensator", ["none", "neural"])
 def test_nominal_screen_gives_nominal_stables_verdicts(platform, compensator, monkeypatch):
     """The filter's nominal stability from the compiled bounded roots is exactly
-    nominal_stable's, with every outcome occurring (zero and cancelling gains included);
-    and so it is when the bounds decide nothing and every row takes LAPACK's roots."""
+    nominal_stable's, with every outcome occurring, on the compiled loops and on the
+    axis_loops fallback (zero gains); and so it is when the bounds decide nothing and
+    every row takes LAPACK's roots."""
     from dualaxis.stability import screen
     from dualaxis.stability.screen import nominal_screen
 
@@ -924,16 +925,27 @@ def test_nominal_screen_gives_nominal_stables_verdicts(platform, compensator, mo
     # A slow root near the margin -min_decay = -1e-6 1/s: the PI zero at -ki/kp.
     p[15:75, 1] = p[15:75, 0] * np.logspace(-8, -4, 60)
     p[75:135, 4] = p[75:135, 3] * np.logspace(-8, -4, 60)
+    fallbacks: list[int] = []
+    axis_loops = screen.axis_loops
+
+    def spy(system, p, domain):
+        fallbacks.append(p.shape[0])
+        return axis_loops(system, p, domain)
+
+    monkeypatch.setattr(screen, "axis_loops", spy)
     with np.errstate(all="ignore"):
         ref = np.all(nominal_stable(system, p), axis=1)
-        assert np.array_equal(nominal_screen(system, p), ref)
-        assert 0 < np.sum(ref) < p.shape[0]
+        assert 0 < np.sum(ref[5:]) < p.shape[0] - 5
+        # Without the zero gains the loops are the compiled ones; with them (ki = 0
+        # cancels the PID's integrator) the whole batch takes axis_loops.
+        assert np.array_equal(nominal_screen(system, p[5:]), ref[5:]) and not fallbacks
+        assert np.array_equal(nominal_screen(system, p), ref) and fallbacks == [p.shape[0]]
 
         def undecided(cx, wx, cy, wy, h, md, b0, b1, state):
             pass  # leaves every row UNSURE
 
         monkeypatch.setattr(screen, "_nominal_axes", undecided)
-        assert np.array_equal(nominal_screen(system, p), ref)
+        assert np.array_equal(nominal_screen(system, p[5:]), ref[5:])
         assert nominal_screen(system, p[:0]).shape == (0,)
 
 

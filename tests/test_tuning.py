@@ -209,8 +209,8 @@ def test_schedule_hands_out_the_costliest_angles_first_and_returns_them_in_order
 
 
 def test_idle_workers_cpus_are_lent_to_the_angles_still_running():
-    """Once fewer angles are left than workers, each running angle gets the kernel
-    threads of the idle workers (at most the cap); before that, one each."""
+    """Once fewer angles are left than the schedule's CPUs (its workers), each running
+    angle gets the idle CPUs' kernel threads (at most the cap); before that, one each."""
     from concurrent.futures import Future
     from types import SimpleNamespace
 
@@ -222,20 +222,21 @@ def test_idle_workers_cpus_are_lent_to_the_angles_still_running():
             f.set_result(None)
         return out
 
-    for workers, done, left, cap, want in [
-        (2, 10, 3, 8, 1),  # more left than workers: unchanged
-        (2, 11, 2, 8, 1),  # as many: unchanged
+    for cpus, done, left, cap, want in [
+        (2, 10, 3, 8, 1),  # more left than CPUs: one each
+        (2, 11, 2, 8, 1),  # as many
         (2, 12, 1, 8, 2),
         (2, 12, 1, 1, 1),  # the cap: DUALAXIS_THREADS=1 in the main process
         (4, 5, 3, 8, 1),
         (4, 6, 2, 8, 2),
         (4, 7, 1, 8, 4),
         (4, 7, 1, 3, 3),
-        (3, 13, 0, 8, 1),  # nothing left: unchanged
+        (4, 0, 2, 8, 2),  # fewer angles than workers from the start
+        (3, 13, 0, 8, 5),  # nothing left: unchanged
     ]:
-        share = SimpleNamespace(value=1)
-        _lend_idle_cpus(share, futures(done, left), workers, cap)
-        assert share.value == want, (workers, done, left, cap)
+        share = SimpleNamespace(value=5)
+        _lend_idle_cpus(share, futures(done, left), cpus, cap)
+        assert share.value == want, (cpus, done, left, cap)
 
 
 def test_a_worker_follows_the_threads_lent_to_it_and_gets_the_same_result(monkeypatch):
@@ -243,38 +244,50 @@ def test_a_worker_follows_the_threads_lent_to_it_and_gets_the_same_result(monkey
     each generation; the tuned parameters are the same bits on one thread or two."""
     from types import SimpleNamespace
 
+    import dualaxis.simulation.kernel as kernel_mod
     from dualaxis.simulation.kernel.threads import get_threads, set_threads
     from dualaxis.tuning import schedule as sched_mod
 
     job = {
         "angle_deg": 30.0,
         "seed": 4,
-        "problem": {"compensator": "neural", "duration": 0.5, "fitness": Fitness()},
-        "tune": {"optimizer": "ep", "generations": 2, "n_parents": 8, "n_offspring": 2},
+        "problem": {"compensator": "none", "duration": 0.5, "fitness": Fitness()},
+        # 80 offspring a generation: two kernel blocks on two threads.
+        "tune": {"optimizer": "ep", "generations": 3, "n_parents": 40, "n_offspring": 2},
     }
+    launches: list[tuple[int, int]] = []
+    run_blocks = kernel_mod.run_blocks
+
+    def spy(call, n_blocks, threads):
+        launches.append((n_blocks, threads))
+        return run_blocks(call, n_blocks, threads)
+
+    monkeypatch.setattr(kernel_mod, "run_blocks", spy)
     saved = get_threads()
     try:
         set_threads(1)
         alone = sched_mod._tune_one(job)  # the main process: no share, threads untouched
-        assert get_threads() == 1
+        assert get_threads() == 1 and all(t == 1 for _, t in launches)
+        launches.clear()
         monkeypatch.setattr(sched_mod, "_THREAD_SHARE", SimpleNamespace(value=2))
         lent = sched_mod._tune_one(job)
         assert get_threads() == 2
     finally:
         set_threads(saved)
+    assert any(n > 1 and t == 2 for n, t in launches), launches  # on both threads
     np.testing.assert_array_equal(alone.params, lent.params)
     assert alone.fitness == lent.fitness
 
 
 def test_schedule_workers_get_the_share_and_the_main_process_lends_it(monkeypatch):
-    """The pool's initializer hands each worker the shared thread count (starting at 1)
-    and registers the quick exit; the main process revisits the share after every
-    finished angle, with its own thread count as the cap."""
+    """The pool's initializer hands each worker the shared thread count (starting at the
+    schedule's CPUs per angle) and registers the quick exit; the main process revisits
+    the share after every finished angle, with its own thread count as the cap."""
     import atexit
     import gc
     from concurrent.futures import Future
 
-    from dualaxis.simulation.kernel.threads import get_threads
+    from dualaxis.simulation.kernel import threads as threads_mod
     from dualaxis.tuning import schedule as sched_mod
 
     made: dict = {}
@@ -300,13 +313,21 @@ def test_schedule_workers_get_the_share_and_the_main_process_lends_it(monkeypatc
         sched_mod, "_lend_idle_cpus", lambda share, futs, w, cap: lent.append((share, w, cap))
     )
     monkeypatch.setattr(sched_mod, "_THREAD_SHARE", None)
+    # The cap is the main process's own thread count, read before the workers'
+    # single-thread environment is set.
+    monkeypatch.setattr(threads_mod, "_THREADS", None)
+    monkeypatch.setenv("DUALAXIS_THREADS", "3")
     kw = {"optimizer": "ep", "generations": 1, "n_parents": 4, "n_offspring": 2}
     tune_schedule([0.0, 30.0, 60.0], workers=2, duration=0.5, seed=1, **kw)
     (share,) = made["initargs"]
-    assert share.value == 1
-    assert lent == [(share, 2, get_threads())] * 3
+    assert share.value == 1  # 3 angles on 2 CPUs: one thread each to start with
+    assert lent == [(share, 2, 3)] * 3
     made["initializer"](share)
     assert sched_mod._THREAD_SHARE is share and registered == [gc.freeze]
+    lent.clear()
+    tune_schedule([0.0, 30.0], workers=4, duration=0.5, seed=1, **kw)
+    assert made["initargs"][0].value == 2  # 2 angles on 4 CPUs: two threads each
+    assert [(w, cap) for _, w, cap in lent] == [(4, 3)] * 2
 
 
 def test_the_filter_without_a_certificate_is_nominal_stability():
@@ -322,6 +343,12 @@ def test_the_filter_without_a_certificate_is_nominal_stability():
     ref[:3] = False
     got = problem.feasible(x)
     assert np.array_equal(got, ref) and 0 < np.sum(got) < x.shape[0]
+
+
+def test_schedule_refuses_options_tune_does_not_take():
+    """An option outside TuneOptions is one clear error, not a TypeError in a worker."""
+    with pytest.raises(DesignError, match=r"unknown option.*callback"):
+        tune_schedule([0.0], callback=print)  # type: ignore[call-arg]
 
 
 def test_parse_angles():

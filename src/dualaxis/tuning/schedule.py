@@ -227,14 +227,21 @@ def _init_worker(thread_share: Any) -> None:
     atexit.register(gc.freeze)
 
 
-def _lend_idle_cpus(thread_share: Any, futures: list[Future], workers: int, cap: int) -> None:
+def _thread_share(cpus: int, left: int, cap: int) -> int:
+    """Kernel threads for each of ``left`` angles still to finish when the schedule may
+    use ``cpus`` CPUs (its ``workers``): ``cpus // left``, at least 1 and at most ``cap``
+    (the threads a tune in the main process would use)."""
+    return max(1, min(cap, cpus // max(left, 1)))
+
+
+def _lend_idle_cpus(thread_share: Any, futures: list[Future], cpus: int, cap: int) -> None:
     """Give the CPUs of idle workers to the angles still running: once fewer angles are
-    left than workers, each gets ``workers // left`` kernel threads (at most ``cap``, the
-    threads a tune in this process would use). Without this the schedule ended with one
-    angle on one CPU and the other idle (13 angles on 2 workers: 1.4 s of 15 s)."""
+    left than ``cpus``, each gets :func:`_thread_share` kernel threads. Without this the
+    schedule ended with one angle on one CPU and the other idle (13 angles on 2 workers:
+    1.4 s of 15 s)."""
     left = sum(not f.done() for f in futures)
-    if 0 < left < workers:
-        thread_share.value = max(1, min(cap, workers // left))
+    if left:
+        thread_share.value = _thread_share(cpus, left, cap)
 
 
 @contextlib.contextmanager
@@ -286,9 +293,9 @@ def _run_in_workers(
     The costliest jobs are handed out first (:func:`_relative_cost`): in angle order
     the 13-angle schedule ended with +90 deg (an extra simulation per candidate, 2.9 s
     against 1.7 s for the others) running alone on one worker. Each job carries its own
-    seed, so the order changes no result. Once fewer jobs are left than workers, the
-    idle workers' CPUs are lent to the running jobs' kernels (:func:`_lend_idle_cpus`,
-    at most ``cap`` threads each).
+    seed, so the order changes no result. Once fewer jobs are left than ``workers``, the
+    idle CPUs are lent to the running jobs' kernels (:func:`_lend_idle_cpus`, at most
+    ``cap`` threads each): the schedule never runs more than ``workers`` kernel threads.
 
     An exception in this thread while waiting — Ctrl-C (KeyboardInterrupt), the CLI's
     SIGTERM handler, an error raised by ``on_result`` or by a worker — terminates the
@@ -297,17 +304,21 @@ def _run_in_workers(
     # "spawn", not fork: fork() would copy none of this process's threads (the kernel's
     # pool, OpenBLAS's), and a lock one of them holds would stay held in the child.
     ctx = multiprocessing.get_context("spawn")
-    workers = min(workers, len(jobs))
-    share = ctx.RawValue("i", 1)  # one writer (this thread); a worker reads an int
+    cpus = workers  # the schedule's CPUs: fewer angles than workers get several each
+    # One writer (this thread); a worker reads an int.
+    share = ctx.RawValue("i", _thread_share(cpus, len(jobs), cap))
     pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=(share,)
+        max_workers=min(workers, len(jobs)),
+        mp_context=ctx,
+        initializer=_init_worker,
+        initargs=(share,),
     )
     try:
         with _sigint_ignored():  # the workers start during submit
             order = sorted(jobs, key=_relative_cost, reverse=True)  # stable: angle order
             futures = [pool.submit(_tune_one, j) for j in order]
         for fut in as_completed(futures):
-            _lend_idle_cpus(share, futures, workers, cap)
+            _lend_idle_cpus(share, futures, cpus, cap)
             on_result(fut.result())
     except BaseException:
         _stop_workers(pool)
@@ -376,6 +387,12 @@ def tune_schedule(
     angles = np.sort(np.asarray(angles_deg, float).reshape(-1))
     if angles.size == 0:
         raise DesignError("a gain schedule needs at least one angle")
+    unknown = sorted(set(options) - set(TuneOptions.__optional_keys__))
+    if unknown:
+        raise DesignError(
+            f"tune_schedule: unknown option(s) {', '.join(unknown)}; "
+            f"choose from {', '.join(sorted(TuneOptions.__optional_keys__))}"
+        )
     seed = options.pop("seed", 0)  # the master seed: each angle gets its own
     optimizer = options.get("optimizer", "cmaes")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
