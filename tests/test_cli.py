@@ -476,7 +476,7 @@ def test_main_freezes_the_heap_when_the_interpreter_exits(monkeypatch):
     app_mod = sys.modules["dualaxis.cli.app"]
     registered: list = []
     monkeypatch.setattr(atexit, "register", registered.append)
-    monkeypatch.setattr(app_mod, "_FREEZE_AT_EXIT", [])
+    monkeypatch.setattr(sys.modules["dualaxis._exit"], "_REGISTERED", [])
     monkeypatch.setattr(gc, "freeze", lambda: pytest.fail("froze before exit"))
     for outcome in (None, DesignError("bad thing")):
 

@@ -1,5 +1,6 @@
 import json
 import math
+from typing import ClassVar
 
 import control as ct
 import numpy as np
@@ -171,29 +172,36 @@ def test_schedule_is_the_same_with_one_or_two_workers():
     np.testing.assert_array_equal(s1.spec_met, [[r.spec_met_x, r.spec_met_y] for r in r1])
 
 
+class InProcessPool:
+    """A stand-in for ``ProcessPoolExecutor``: runs each job at once in this process and
+    records the order of submission and the initializer with its arguments."""
+
+    submitted: ClassVar[list[float]] = []
+    made: ClassVar[dict] = {}
+
+    def __init__(self, *args, initializer=None, initargs=(), **kwargs):
+        InProcessPool.made.update(initializer=initializer, initargs=initargs)
+
+    def submit(self, fn, job):
+        from concurrent.futures import Future
+
+        InProcessPool.submitted.append(job["angle_deg"])
+        fut: Future = Future()
+        fut.set_result(fn(job))
+        return fut
+
+    def shutdown(self, wait=True, cancel_futures=False):
+        pass
+
+
 def test_schedule_hands_out_the_costliest_angles_first_and_returns_them_in_order(monkeypatch):
     """Angles with an uncommanded axis (scored on a step of its own: one more simulation
     per candidate) go to the workers first; the results come back in angle order, equal
     to the one-worker run."""
-    from concurrent.futures import Future
-
     from dualaxis.tuning import schedule as sched_mod
 
-    submitted: list[float] = []
-
-    class InProcessPool:  # records the order of submission, runs each job at once
-        def __init__(self, *args, **kwargs):
-            pass
-
-        def submit(self, fn, job):
-            submitted.append(job["angle_deg"])
-            fut: Future = Future()
-            fut.set_result(fn(job))
-            return fut
-
-        def shutdown(self, wait=True, cancel_futures=False):
-            pass
-
+    submitted = InProcessPool.submitted
+    submitted.clear()
     kw = {"optimizer": "ep", "generations": 1, "n_parents": 4, "n_offspring": 2}
     kw |= {"duration": 0.5, "seed": 5}
     angles = [-90.0, -30.0, 0.0, 45.0, 90.0]
@@ -285,28 +293,16 @@ def test_schedule_workers_get_the_share_and_the_main_process_lends_it(monkeypatc
     the share after every finished angle, with its own thread count as the cap."""
     import atexit
     import gc
-    from concurrent.futures import Future
 
+    from dualaxis import _exit
     from dualaxis.simulation.kernel import threads as threads_mod
     from dualaxis.tuning import schedule as sched_mod
 
-    made: dict = {}
+    made = InProcessPool.made
     lent: list = []
-
-    class InProcessPool:
-        def __init__(self, *args, initializer=None, initargs=(), **kwargs):
-            made["initializer"], made["initargs"] = initializer, initargs
-
-        def submit(self, fn, job):
-            fut: Future = Future()
-            fut.set_result(fn(job))
-            return fut
-
-        def shutdown(self, wait=True, cancel_futures=False):
-            pass
-
     registered: list = []
     monkeypatch.setattr(atexit, "register", registered.append)
+    monkeypatch.setattr(_exit, "_REGISTERED", [])
     monkeypatch.setattr(sched_mod.signal, "signal", lambda *args: None)  # keep pytest's Ctrl-C
     monkeypatch.setattr(sched_mod, "ProcessPoolExecutor", InProcessPool)
     monkeypatch.setattr(

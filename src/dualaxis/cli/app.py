@@ -9,9 +9,7 @@ stopped and no partial output is left (a staged result directory is removed).
 
 from __future__ import annotations
 
-import atexit
 import contextlib
-import gc
 import signal
 import sys
 import warnings
@@ -21,6 +19,7 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperCommand, TyperGroup
 
+from .._exit import freeze_heap_at_exit
 from ..errors import DesignError
 from .contour import contour
 from .evaluate import certify, evaluate
@@ -197,24 +196,9 @@ for command in (evaluate, certify, tune, schedule, reproduce, contour):
     app.command(cls=_Command)(command)
 
 
-_FREEZE_AT_EXIT: list[bool] = []
-
-
-def _freeze_at_exit() -> None:
-    """Freeze the heap when the interpreter exits (registered once per process), so that
-    its final garbage collections skip every object and the memory goes back to the OS
-    as it is. With numba's compiled code loaded those collections took ~0.2 s of each
-    command (a process that called one cached njit function: exit 0.24 s, 0.03 s
-    frozen). At exit, not here: a caller of ``main`` in its own process keeps a heap
-    that collects as usual until then."""
-    if not _FREEZE_AT_EXIT:
-        atexit.register(gc.freeze)
-        _FREEZE_AT_EXIT.append(True)
-
-
 def main() -> None:
     """Console-script entry point: no traceback ever reaches the user."""
-    _freeze_at_exit()
+    freeze_heap_at_exit()
     try:
         app()
     except KeyboardInterrupt:  # pragma: no cover - the group handles it; a last resort

@@ -64,6 +64,7 @@ proofs on the unit circle), this module (the exact path, :func:`paper_screen` an
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -297,6 +298,27 @@ def _grid_points(
     return grid_size(lo, np.full(lo.size, hi))
 
 
+def _lapack_nominal(
+    loops: list, rows: np.ndarray, h: float, md: float
+) -> tuple[list, list, np.ndarray]:
+    """``(sub, summaries, nominal)`` of ``rows`` on LAPACK's roots: the rows' loops, both
+    axes' :func:`_summaries` and whether both loops are stable (``nominal_stable``'s)."""
+    sub = [(hn[rows], ch[rows], wp[rows]) for hn, ch, wp in loops]
+    sumx, sumy = _summaries(sub, h, md)
+    return sub, [sumx, sumy], sumx[0].stable & sumy[0].stable
+
+
+def _in_blocks(nb: int, call: Callable[[np.int64, np.int64], None]) -> None:
+    """``call(i0, i1)`` for the candidates ``i0 .. i1-1`` of every block of ``_BLOCK``
+    out of ``nb``, on the kernel's threads."""
+    from ..simulation.kernel.threads import get_threads, run_blocks
+
+    def run(b0: int, b1: int) -> None:
+        call(np.int64(b0 * _BLOCK), np.int64(min(nb, b1 * _BLOCK)))
+
+    run_blocks(run, -(-nb // _BLOCK), get_threads())
+
+
 def _exact_path(
     loops: list,
     rows: np.ndarray,
@@ -311,9 +333,7 @@ def _exact_path(
     with ``stable_rows`` the nominally stable ones among ``rows``, ``status`` their
     :func:`_decide` outcome (0 rejected, 1 proved, 2 undecided) and ``axes`` their
     :class:`_Axis` of each loop. Fills in ``gamma`` of the stable rows."""
-    sub = [(hn[rows], ch[rows], wp[rows]) for hn, ch, wp in loops]
-    sumx, sumy = _summaries(sub, h, md)
-    nominal = sumx[0].stable & sumy[0].stable
+    sub, (sumx, sumy), nominal = _lapack_nominal(loops, rows, h, md)
     local = np.flatnonzero(nominal)
     stable = rows[local]
     if stable.size:
@@ -379,8 +399,6 @@ def nominal_screen(
     kernel's threads); LAPACK's roots only for the candidates those bounds leave unsure.
     What the tuner's filter uses where it checks no certificate (measured on the paper
     tune's 42,197 candidates: 0.08 s on two threads against 0.46 s through LAPACK)."""
-    from ..simulation.kernel.threads import get_threads, run_blocks
-
     p = system.check_params(params)
     nb = p.shape[0]
     h = float(system.sample_time)
@@ -388,18 +406,11 @@ def nominal_screen(
     loops = _loops(system, p)
     (_, cx, wx), (_, cy, wy) = loops
     state = np.full(nb, UNSURE, np.int8)
-
-    def run(b0: int, b1: int) -> None:
-        i0, i1 = np.int64(b0 * _BLOCK), np.int64(min(nb, b1 * _BLOCK))
-        _nominal_axes(cx, wx, cy, wy, h, md, i0, i1, state)
-
-    run_blocks(run, -(-nb // _BLOCK), get_threads())
+    _in_blocks(nb, lambda i0, i1: _nominal_axes(cx, wx, cy, wy, h, md, i0, i1, state))
     nominal = state == 1
     unsure = np.flatnonzero(state == UNSURE)
     if unsure.size:
-        sub = [(hn[unsure], ch[unsure], wp[unsure]) for hn, ch, wp in loops]
-        sumx, sumy = _summaries(sub, h, md)
-        nominal[unsure] = sumx[0].stable & sumy[0].stable
+        nominal[unsure] = _lapack_nominal(loops, unsure, h, md)[2]
     return nominal
 
 
@@ -416,7 +427,6 @@ def paper_screen(
     ``certify(system, params, theta, paper_only=True).paper_certified``, the same values
     bit for bit (see the module docstring for how most candidates are decided without
     LAPACK's roots and without the full H-infinity sweep)."""
-    from ..simulation.kernel.threads import get_threads, run_blocks
     from .certificate import certify
 
     p = system.check_params(params)
@@ -450,12 +460,7 @@ def paper_screen(
         state = np.full(nb, UNSURE, np.int8)
         vals = np.zeros((nb, 8))
         args = (cx, hx, wx, cy, hy, wy, zwx, zpx, zwy, zpy, float(h), float(md), _LIN)
-        blocks = -(-nb // _BLOCK)
-
-        def run(b0: int, b1: int) -> None:
-            _fast_axes(*args, np.int64(b0 * _BLOCK), np.int64(min(nb, b1 * _BLOCK)), state, vals)
-
-        run_blocks(run, blocks, get_threads())
+        _in_blocks(nb, lambda i0, i1: _fast_axes(*args, i0, i1, state, vals))
         status[state == UNSTABLE] = UNSTABLE
         rows = np.flatnonzero(state == 1)
         if rows.size:

@@ -3,9 +3,7 @@ and interpolate the tuned gains by tangent angle (:class:`GainSchedule`)."""
 
 from __future__ import annotations
 
-import atexit
 import contextlib
-import gc
 import json
 import math
 import multiprocessing
@@ -19,6 +17,7 @@ from typing import Any, Unpack
 
 import numpy as np
 
+from .._exit import freeze_heap_at_exit
 from ..errors import DesignError
 from ..fitness import Fitness
 from ..io.atomic import atomic_write_text
@@ -187,10 +186,8 @@ _THREAD_SHARE: Any = None
 def _follow_thread_share(record: Any) -> None:
     """``tune`` callback in a worker: run the kernel on as many threads as the schedule
     lends this angle now (read once a generation). The thread count changes no result."""
-    if _THREAD_SHARE is not None:
-        n = int(_THREAD_SHARE.value)
-        if n >= 1 and n != get_threads():
-            set_threads(n)
+    if _THREAD_SHARE is not None and _THREAD_SHARE.value != get_threads():
+        set_threads(int(_THREAD_SHARE.value))
 
 
 def _tune_one(job: dict[str, Any]) -> AngleResult:
@@ -222,9 +219,7 @@ def _init_worker(thread_share: Any) -> None:
     global _THREAD_SHARE
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _THREAD_SHARE = thread_share
-    # At exit the heap goes to the OS as it is: frozen, the interpreter's final garbage
-    # collections skip it (with numba loaded they took ~0.2 s, which the schedule waited for).
-    atexit.register(gc.freeze)
+    freeze_heap_at_exit()  # the schedule waited 0.3 s for the workers' teardown
 
 
 def _thread_share(cpus: int, left: int, cap: int) -> int:
@@ -235,8 +230,8 @@ def _thread_share(cpus: int, left: int, cap: int) -> int:
 
 
 def _lend_idle_cpus(thread_share: Any, futures: list[Future], cpus: int, cap: int) -> None:
-    """Give the CPUs of idle workers to the angles still running: once fewer angles are
-    left than ``cpus``, each gets :func:`_thread_share` kernel threads. Without this the
+    """Set each running angle's kernel threads to :func:`_thread_share` of those left:
+    once fewer angles are left than ``cpus``, the idle workers' CPUs. Without this the
     schedule ended with one angle on one CPU and the other idle (13 angles on 2 workers:
     1.4 s of 15 s)."""
     left = sum(not f.done() for f in futures)
@@ -285,7 +280,7 @@ def _run_in_workers(
     jobs: list[dict[str, Any]],
     workers: int,
     on_result: Callable[[AngleResult], None],
-    cap: int = 1,
+    cap: int,
 ) -> None:
     """Tune ``jobs`` in ``workers`` spawned processes, calling ``on_result`` with each
     result as it finishes.
