@@ -1,7 +1,8 @@
 """The axis elements in every export: the Python reference (``replay_controller``) equals
 the simulator's commands bit for bit with each element and with all of them (Koren's CCC,
-the network); the exported C, compiled with ``cc``, replays the run within 1e-12 (in
-fact bitwise) of it; JSON, MAT and LinuxCNC carry the elements or refuse them by name."""
+the network), and the disturbance observer under each PID form; the exported C, compiled
+with ``cc``, replays the run within 1e-12 (in fact bitwise) of it; JSON, MAT and LinuxCNC
+carry the elements or refuse them by name."""
 
 from __future__ import annotations
 
@@ -43,14 +44,19 @@ ELEMENTS = {
     "reversal-pulse": {"kind": "reversal-pulse", "amplitude_x": 0.3, "amplitude_y": 0.2,
                        "duration": 5e-3, "lead": 2e-3},
     "zpetc": {"kind": "zpetc"},
+    "disturbance-observer": {"kind": "disturbance-observer", "order": 2, "bandwidth_x": 30.0,
+                             "bandwidth_y": 25.0, "gain_x": 0.9, "gain_y": 0.8},
 }  # fmt: skip
+#: The observer with a model of its own (another gain, a two-sample delay, Q of order 3).
+DOB_OWN_MODEL = {**ELEMENTS["disturbance-observer"], "order": 3, "plant_gain_x": 0.15,
+                 "model_delay_x": 2, "model_delay_y": 0}  # fmt: skip
 KOREN = {"kind": "pid", "kp": 800.0, "ki": 0.0, "kd": 0.0}
 NEURAL = {"kind": "neural", "w1": [[4e3, 20.0], [-2e3, 40.0], [1e3, -20.0]],
           "w2": [0.5, -0.3, 0.2], "bias": 0.1, "N": 300.0}  # fmt: skip
 
 
-def _design(kinds, compensator=KOREN, feed=0.03):
-    ctl = {"kp": 5000.0, "ki": 5e4, "kd": 60.0}
+def _design(kinds, compensator=KOREN, feed=0.03, form="parallel", extra=None):
+    ctl = {"kp": 5000.0, "ki": 5e4, "kd": 60.0, "form": form}
     return parse_design(
         {
             "platform": "paper-xy",
@@ -58,6 +64,7 @@ def _design(kinds, compensator=KOREN, feed=0.03):
             "controller": {"x": ctl, "y": {**ctl, "kp": 3000.0}},
             "compensator": compensator,
             "axis_element": [dict(ELEMENTS[k]) for k in kinds],
+            **(extra or {}),
             # Both axes reverse on this arc (x at -90 deg, y at 0 deg); it ends at rest.
             "scenario": {"kind": "arc", "radius": 0.01, "feed": feed, "dwell": 0.05,
                          "start_tangent_deg": -135.0, "end_tangent_deg": 45.0},
@@ -66,11 +73,30 @@ def _design(kinds, compensator=KOREN, feed=0.03):
 
 
 CASES = {k: (k,) for k in ELEMENTS} | {"all-koren": tuple(ELEMENTS), "all-neural": tuple(ELEMENTS)}
+#: The observer under the other PID forms; on I-PD (ideal derivative) with a model of its
+#: own, a low limit and a slew-limited X drive: the applied commands it reads then differ
+#: from the PID's by more than the DAC's rounding.
+VARIANTS = {
+    "dob-pi-d": {"form": "pi-d"},
+    "dob-i-pd-slew": {
+        "extra": {
+            "controller": {
+                a: {"kp": kp, "ki": 5e4, "kd": 60.0, "form": "i-pd", "N": "inf", "u_max": 1.5}
+                for a, kp in (("x", 5000.0), ("y", 3000.0))
+            },
+            "axis_element": [DOB_OWN_MODEL],
+            "drive": {"x": {"slew_rate": 50.0}},
+        },
+    },
+}
+CASES |= {k: ("disturbance-observer",) for k in VARIANTS}
 
 
 @functools.cache
 def _case(case: str):
-    design = _design(CASES[case], NEURAL if case == "all-neural" else KOREN)
+    design = _design(
+        CASES[case], NEURAL if case == "all-neural" else KOREN, **VARIANTS.get(case, {})
+    )
     res = da.simulate(design.system, design.params_2d, design.scenario, engine="numpy")
     sig = controller_signals(design, res)
     return design, res, sig, replay_controller(design, sig)
@@ -122,6 +148,26 @@ def test_exported_c_with_elements_matches_the_reference(tmp_path, case):
     np.testing.assert_array_equal(c, ref)
 
 
+def test_the_observer_reads_the_applied_commands_of_the_previous_sample():
+    """The replay feeds the observer the drives' applied commands of the run (recorded),
+    the same bits as the drives' laws on its own commands; the C gets them, one sample
+    late, as the inputs applied_x, applied_y; they matter (the PID's own commands give
+    other results under the slew limit), and the C refuses signals without them."""
+    design, res, sig, ref = _case("dob-i-pd-slew")
+    bare = replace(sig, applied_x=None, applied_y=None)
+    np.testing.assert_array_equal(replay_controller(design, bare), ref)
+    cmd = replace(sig, applied_x=ref[:, 0], applied_y=ref[:, 1])
+    assert np.max(np.abs(replay_controller(design, cmd)[:, :2] - ref[:, :2])) > 1e-3
+    cols = c_inputs(design, sig)
+    assert cols.shape == (ref.shape[0], 9)  # the seven signals, applied_x, applied_y
+    np.testing.assert_array_equal(cols[1:, 7], res.u_x[0][:-1])
+    np.testing.assert_array_equal(cols[0, 7:], [0.0, 0.0])
+    with pytest.raises(da.DesignError, match="applied_x"):
+        c_inputs(design, bare)
+    with pytest.raises(da.DesignError, match="applied commands must be finite"):
+        replay_controller(design, replace(sig, applied_x=np.full(ref.shape[0], np.nan)))
+
+
 def test_json_and_mat_carry_the_elements():
     design = _case("all-koren")[0]
     doc = json.loads(export_files(design, "json")["dualaxis.json"])
@@ -132,6 +178,17 @@ def test_json_and_mat_carry_the_elements():
     ff = doc["axis_elements"][0]
     assert ff["parameters"] == [80.0, 47.0, 5.8, 3.7] and ff["settings"]["preview"] == 1
     assert doc["c_interface"]["preview_samples"] >= 1
+    # The observer: inside the loop, its tuned bandwidths and gains, its model written out
+    # (the loop's own plant K / (s (s + a)) and drive delay), its rows the Q poles.
+    dob = doc["axis_elements"][-1]
+    assert dob["placement"] == "inside" and dob["parameters"] == [30.0, 25.0, 0.9, 0.8]
+    plant = design.system.plant_x
+    assert dob["settings"]["plant_gain_x"] == pytest.approx(plant.num[-1] / plant.den[0])
+    assert dob["settings"]["plant_pole_x"] == pytest.approx(plant.den[1] / plant.den[0])
+    assert dob["settings"]["model_delay_x"] == design.system.drive_x.delay == 1
+    np.testing.assert_allclose(dob["rows"], [np.exp(-2e-3 * np.pi * 30.0),
+                                             np.exp(-2e-3 * np.pi * 25.0), 0.9, 0.8])  # fmt: skip
+    assert "dax_real applied_x, applied_y;" in doc["c_interface"]["extra_inputs"]
     bad = json.loads(json.dumps(doc))
     del bad["axis_elements"][0]["kind"]
     with pytest.raises(jsonschema.ValidationError):
@@ -145,6 +202,7 @@ def test_json_and_mat_carry_the_elements():
     for e, j in zip(els, doc["axis_elements"], strict=True):
         np.testing.assert_array_equal(np.atleast_1d(e["parameters"]), j["parameters"])
         np.testing.assert_array_equal(np.atleast_1d(e["rows"]), j["rows"])
+        assert json.loads(e["settings"]) == j["settings"]
 
 
 def test_linuxcnc_maps_ff1_ff2_and_states_the_rest():
@@ -171,6 +229,12 @@ def test_linuxcnc_maps_ff1_ff2_and_states_the_rest():
         assert kind in full["README-linuxcnc.txt"]
     comp = full["dualaxis_xy.comp"]
     assert "x_ahead-#[" in comp and "in.rev_next_x = rev_next_x;" in comp
+    # The observer: the component takes the applied commands as pins, the README says so.
+    assert "disturbance-observer" in full["README-linuxcnc.txt"]
+    for a in "xy":
+        assert f'pin in float applied_{a} "{a.upper()}: V: the command' in comp
+        assert f"in.applied_{a} = applied_{a};" in comp
+        assert f"net {a}-out dualaxis-xy.0.applied-{a}" in full["README-linuxcnc.txt"]
 
 
 def test_an_element_without_c_is_refused_by_name(tmp_path, monkeypatch):

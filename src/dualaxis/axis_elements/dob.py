@@ -57,11 +57,13 @@ from numba import njit
 from dualaxis.axis_elements.base import (
     AxisElement,
     CompiledElement,
+    ElementCCode,
     ElementContext,
     LoopPart,
     check_nonneg,
     plant_inverse,
 )
+from dualaxis.axis_elements.c_export import c_literal
 from dualaxis.axis_elements.registry import register_element
 from dualaxis.core.errors import DesignError
 from dualaxis.elements.drive import MAX_DELAY
@@ -254,6 +256,45 @@ class DisturbanceObserver(AxisElement):
 
     def compiled(self) -> CompiledElement:
         return CompiledElement(_init, _update)
+
+    def c_code(self, rows: np.ndarray, settings: np.ndarray, name: str) -> ElementCCode:
+        """The observer per axis with this design's model and filter, in
+        :meth:`reference_step`'s order. It reads the measured position and the command the
+        drive applied at the previous sample (``applied_x``, ``applied_y``: after its DAC,
+        range and slew limit, as the simulators feed it; 0 at the first sample), which the
+        C cannot know itself: the DAC and the slew limit are the drive's. The state holds
+        the last ``delay + 2`` applied commands, the last two positions and ``Q``'s
+        stages."""
+        order = int(settings[0])
+        lines, state = [], []
+        for a, axis in enumerate("xy"):
+            d = int(settings[1 + a])
+            b1, b0, a1, a2 = (float(v) for v in settings[3 + 4 * a : 7 + 4 * a])
+            p, g = float(rows[a]), float(rows[2 + a])
+            lit = {k: c_literal(v) for k, v in
+                   (("b1", b1), ("b0", b0), ("a1", a1), ("a2", a2), ("c", b1 + b0), ("p", p),
+                    ("q", 1.0 - p), ("g", g))}  # fmt: skip
+            hu, yh, q, y = f"e->hu_{axis}", f"e->yh_{axis}", f"e->q_{axis}", f"in->pos_{axis}"
+            state += [f"dax_real hu_{axis}[{d + 2}];", f"dax_real yh_{axis}[2];",
+                      f"dax_real q_{axis}[{order}];"]  # fmt: skip
+            lines.append(
+                f"{{\n    dax_real r, x;\n    int i;\n"
+                f"    if (first) {{\n        {yh}[0] = {y};\n        {yh}[1] = {y};\n    }}\n"
+                f"    for (i = {d + 1}; i > 0; --i) {hu}[i] = {hu}[i - 1];\n"
+                f"    {hu}[0] = in->applied_{axis};\n"
+                f"    r = ({y} + {lit['a1']} * {yh}[0] + {lit['a2']} * {yh}[1] "
+                f"- {lit['b1']} * {hu}[{d}] - {lit['b0']} * {hu}[{d + 1}]) / {lit['c']};\n"
+                f"    {yh}[1] = {yh}[0];\n    {yh}[0] = {y};\n    x = r;\n"
+                f"    for (i = 0; i < {order}; ++i) {{\n"
+                f"        x = {lit['p']} * {q}[i] + {lit['q']} * x;\n        {q}[i] = x;\n    }}\n"
+                f"    add_{axis} = add_{axis} - {lit['g']} * x;\n}}\n"
+            )
+        inputs = (
+            "dax_real applied_x, applied_y; /* V: the command each drive applied at the "
+            "previous sample, after its DAC and slew limit (its read-back, or the previous "
+            "u_x, u_y where it applies them unchanged); 0 at the first */",
+        )
+        return ElementCCode(tuple(state), "".join(lines), inputs=inputs)
 
     def loop_parts(self, params: np.ndarray, context: ElementContext) -> tuple[LoopPart, ...]:
         """Per axis, states ``[y[k-1], y[k-2], u[k-1] .. u[k-2-delay], q_1 .. q_n]``."""

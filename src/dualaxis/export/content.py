@@ -92,10 +92,13 @@ def _elements(system: Any, params_2d: np.ndarray) -> list[dict]:
         system.element_context(),
     )  # fmt: skip
     out = []
+    context = system.element_context()
     for el, p, (c0, c1) in zip(
         system.elements, system.split_elements(params_2d), cols, strict=True
     ):
-        table = to_jsonable(el.as_dict())
+        # The structure with the model a model-based element reads of the loop written
+        # out (the disturbance observer's plant and delay), so the file holds it whole.
+        table = to_jsonable(el.with_nominal(context).as_dict())
         out.append(
             {
                 "kind": el.kind,

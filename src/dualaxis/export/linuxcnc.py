@@ -22,6 +22,7 @@ would be). Not expressible in ``pid``: the cross-coupling compensator -- for it 
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -29,7 +30,7 @@ import numpy as np
 from dualaxis.axis_elements import element_rows
 from dualaxis.export.elements_c import elements_c
 
-__all__ = ["element_feedforward", "linuxcnc_files", "linuxcnc_pid_gains"]
+__all__ = ["element_feedforward", "element_pins", "linuxcnc_files", "linuxcnc_pid_gains"]
 
 
 def linuxcnc_pid_gains(gains, structure, ff: tuple = (0.0, 0.0)) -> dict[str, float]:
@@ -153,6 +154,7 @@ def linuxcnc_files(design: Any, c_files: dict, provenance: str, scheduled: bool 
             "  net x-out dualaxis-xy.0.x-out => <the X axis DAC>          (volts)",
             "The servo thread's period must equal the design's sample time "
             f"({s.sample_time:g} s = {period_ns} ns).",
+            *_pin_notes(design),
         ]
     )
     return {
@@ -162,6 +164,24 @@ def linuxcnc_files(design: Any, c_files: dict, provenance: str, scheduled: bool 
         "dualaxis_xy.comp": comp,
         "README-linuxcnc.txt": readme + "\n",
     }
+
+
+def _pin_notes(design: Any) -> list[str]:
+    """The README's lines on the input pins the elements read (none without any)."""
+    pins = element_pins(elements_c(design.system, design.params_2d))
+    if not pins:
+        return []
+    out = ["", "The axis elements read these input pins every period (unconnected: 0):"]
+    for name, what in pins:
+        out.append(f"  dualaxis-xy.0.{name.replace('_', '-')}: {what}")
+        if name.startswith("applied_"):  # the drive's applied command of the last period
+            a = name[-1]
+            out.append(
+                f"    without a read-back: net {a}-out dualaxis-xy.0.{name.replace('_', '-')} "
+                f"(the {a}-out signal above: HAL hands it over at the next period; exact "
+                "unless the DAC quantises or a slew limit acts)"
+            )
+    return out
 
 
 COMP_TEMPLATE = """\
@@ -213,9 +233,26 @@ FUNCTION(_) {
 """
 
 
+def element_pins(el: Any) -> list[tuple[str, str]]:
+    """``[(member, description)]``: the ``dax_inputs`` members the elements declare beyond
+    the set-points ahead, each a pin of the same name on the component, described by the
+    comment of its declaration (its unit first, as the elements write them)."""
+    pins = []
+    for line in el.inputs.splitlines():
+        decl, _, rest = line.partition("/*")
+        if "[" in decl or not decl.strip():
+            continue  # the set-points ahead: pins of their own (mm)
+        what = rest.split("*/")[0].strip().replace('"', "'")
+        for name in re.findall(r"\b(\w+)\s*[,;]", decl):
+            axis = name.rsplit("_", 1)[-1].upper()
+            pins.append((name, f"{axis}: {what}" if axis in ("X", "Y") else what))
+    return pins
+
+
 def _comp(design: Any, title: str) -> str:
     """The HAL component with the pins of the elements' extra inputs: the next
-    ``PREVIEW`` commanded positions per axis (mm) and the next commanded reversals."""
+    ``PREVIEW`` commanded positions per axis (mm) and every other member they declare
+    (:func:`element_pins`: the next commanded reversals, the applied commands)."""
     el = elements_c(design.system, design.params_2d)
     pins, inputs = "", ""
     if el.preview:
@@ -225,15 +262,9 @@ def _comp(design: Any, title: str) -> str:
             f"    for (int j = 0; j < {el.preview}; ++j) {{\n"
             "        in.ahead_x[j] = x_ahead(j) * 1e-3;\n        in.ahead_y[j] = y_ahead(j) * 1e-3;\n    }\n"
         )
-    for name in ("rev_next_x", "rev_next_y", "rev_sign_x", "rev_sign_y"):
-        if name in el.inputs:
-            what = (
-                "next commanded reversal, s since enable (k h)"
-                if "next" in name
-                else "sign after it"
-            )
-            pins += f'pin in float {name} "{what}";\n'
-            inputs += f"    in.{name} = {name};\n"
+    for name, what in element_pins(el):
+        pins += f'pin in float {name} "{what}";\n'
+        inputs += f"    in.{name} = {name};\n"
     return (
         COMP_TEMPLATE.replace("PROVENANCE", title)
         .replace("@PINS@", pins)

@@ -27,6 +27,7 @@ from dualaxis.elements.drive import applied, measured
 from dualaxis.export.elements_c import elements_c
 
 __all__ = [
+    "APPLIED_INPUTS",
     "SIGNAL_INPUTS",
     "ControllerSignals",
     "c_inputs",
@@ -45,6 +46,10 @@ class ControllerSignals:
     pos_x, pos_y : (K,) measured positions (the encoder's reading), m
     sin_theta, cos_theta : (K,) the path direction of Eq. 1
     theta : (K,) the path's tangent angle, rad (read by a gain schedule only)
+    applied_x, applied_y : (K,) or None, the command each drive applied at each sample,
+        V (after its DAC, range and slew limit: what a drive reads back), which a
+        disturbance observer reads one sample later; ``None``: not recorded, the replay
+        then runs the drives' DAC and slew limit on its own commands
     """
 
     ref_x: np.ndarray
@@ -54,6 +59,8 @@ class ControllerSignals:
     sin_theta: np.ndarray
     cos_theta: np.ndarray
     theta: np.ndarray
+    applied_x: np.ndarray | None = None
+    applied_y: np.ndarray | None = None
 
     def stacked(self) -> np.ndarray:
         """``(K, 7)`` columns ``ref_x, ref_y, pos_x, pos_y, sin_theta, cos_theta, theta``."""
@@ -72,8 +79,8 @@ class ControllerSignals:
 
 def controller_signals(design, result) -> ControllerSignals:
     """The inputs the controller read during a simulated run of ``design`` (one
-    candidate): the sampled reference and the encoder's readings of the true positions,
-    with the drive's own noise sequence."""
+    candidate): the sampled reference, the encoder's readings of the true positions,
+    with the drive's own noise sequence, and the commands the drives applied."""
     system = design.system
     ref = result.reference
     nk = ref.t.size
@@ -89,6 +96,8 @@ def controller_signals(design, result) -> ControllerSignals:
         sin_theta=np.sin(ref.theta),
         cos_theta=np.cos(ref.theta),
         theta=np.asarray(ref.theta, float),
+        applied_x=np.asarray(result.u_x[0], float),
+        applied_y=np.asarray(result.u_y[0], float),
     )
 
 
@@ -140,7 +149,9 @@ def replay_controller(design, signals: ControllerSignals, schedule=None) -> np.n
 class _Elements:
     """The design's axis elements on recorded signals: their own ``reference_step``, on
     the reference signals the simulators compute (:func:`reference_signals` on the grid
-    ``k h``), with the commands the drives applied (DAC, slew) at the previous sample."""
+    ``k h``), with the commands the drives applied (DAC, slew) at the previous sample:
+    the recorded ones where the signals hold them, else the drives' laws on the
+    replay's own commands."""
 
     def __init__(self, design, signals: ControllerSignals):
         system = design.system
@@ -160,8 +171,11 @@ class _Elements:
             (dr, dr.dac_limits(), dr.max_step(h)) for dr in (system.drive_x, system.drive_y)
         ]
         self.u = [np.zeros(1), np.zeros(1)]
+        self.recorded = _applied_inputs(signals)
 
     def step(self, k, rx, ry, mx, my):
+        if self.recorded is not None:
+            self.u = [np.full(1, self.recorded[k, 0]), np.full(1, self.recorded[k, 1])]
         add_x, add_y = np.zeros(1), np.zeros(1)
         rp_x, rp_y = np.full(1, rx), np.full(1, ry)
         mx, my = np.full(1, mx), np.full(1, my)
@@ -181,13 +195,30 @@ class _Elements:
 SIGNAL_INPUTS = {"rev_next_x": NEXT_X, "rev_next_y": NEXT_Y, "rev_sign_x": SNEXT_X,
                  "rev_sign_y": SNEXT_Y}  # fmt: skip
 
+#: ``dax_inputs`` members that carry what the drives applied at the previous sample (V),
+#: and their column of :func:`_applied_inputs`.
+APPLIED_INPUTS = {"applied_x": 0, "applied_y": 1}
+
+
+def _applied_inputs(signals: ControllerSignals) -> np.ndarray | None:
+    """``(K, 2)``: the command each drive applied at the previous sample (0 at the
+    first), from the recorded ``applied_*``; ``None`` if they are not recorded."""
+    if signals.applied_x is None or signals.applied_y is None:
+        return None
+    cols = np.column_stack([signals.applied_x, signals.applied_y]).astype(float)
+    if cols.shape[0] != signals.ref_x.size or not np.all(np.isfinite(cols)):
+        raise DesignError("replay: the recorded applied commands must be finite, one per sample")
+    return np.vstack([np.zeros((1, 2)), cols[:-1]])
+
 
 def c_inputs(design, signals: ControllerSignals) -> np.ndarray:
     """``(K, n)``: the exported C's ``dax_inputs`` of every sample, member by member in
     the header's order (``docs/export.md``): the seven signals, then ``ahead_x[P]``,
     ``ahead_y[P]`` (the next ``P = PREVIEW`` references, held at the end) where the
-    elements read ahead, then the signal members the elements declare
-    (:data:`SIGNAL_INPUTS`, e.g. the next commanded reversal per axis)."""
+    elements read ahead, then the members the elements declare, in their order: the
+    reference's (:data:`SIGNAL_INPUTS`, e.g. the next commanded reversal per axis) and
+    the drives' applied commands of the previous sample (:data:`APPLIED_INPUTS`, read by
+    the disturbance observer; they must be recorded in ``signals``)."""
     el = elements_c(design.system, design.params_2d)
     cols = [signals.stacked()]
     nk = signals.ref_x.size
@@ -196,9 +227,19 @@ def c_inputs(design, signals: ControllerSignals) -> np.ndarray:
         idx = np.minimum(idx, nk - 1)
         cols += [signals.ref_x[idx], signals.ref_y[idx]]
     names = re.findall(r"\b(\w+)\s*[,;]", re.sub(r"/\*.*?\*/", "", el.inputs))
-    extra = [n for n in names if n in SIGNAL_INPUTS]
-    if extra:
-        h = design.system.sample_time
-        sig = reference_signals(np.arange(nk) * h, signals.ref_x, signals.ref_y, h)
-        cols.append(sig[[SIGNAL_INPUTS[n] for n in extra]].T)
+    h = design.system.sample_time
+    sig = reference_signals(np.arange(nk) * h, signals.ref_x, signals.ref_y, h) if names else None
+    applied_cols = _applied_inputs(signals)
+    for n in names:
+        if n in SIGNAL_INPUTS:
+            cols.append(sig[SIGNAL_INPUTS[n]][:, None])  # type: ignore[index]
+        elif n in APPLIED_INPUTS:
+            if applied_cols is None:
+                raise DesignError(
+                    f"replay: the C reads {n} (the applied commands): the signals must "
+                    "record applied_x and applied_y"
+                )
+            cols.append(applied_cols[:, APPLIED_INPUTS[n] : APPLIED_INPUTS[n] + 1])
+        else:
+            raise DesignError(f"replay: no recorded signal for the C input {n!r}")
     return np.ascontiguousarray(np.hstack(cols))
