@@ -8,10 +8,11 @@ Interface (``PREFIX`` is ``dax`` unless given)::
 ``dax_inputs`` holds the references and measured positions of both axes (m) and the
 path direction ``sin_theta``, ``cos_theta`` of Eq. 1; ``dax_outputs`` the two commands
 ``u_x``, ``u_y`` (V, within the PID's own limit), the compensator output ``d`` (V) and
-the contour error ``eps`` (m); with axis elements also the next set-points and the next
-commanded reversals they read (:mod:`.elements_c`). Call ``dax_step`` once per sample period ``DAX_H``; send
-the commands to the drives (their DAC, slew limit and computation delay are the
-drive's). No allocation, no globals but constants; ``math.h`` only (``fabs``, ``floor``,
+the contour error ``eps`` (m); with axis elements also the next set-points, the next
+commanded reversals and (a disturbance observer) the commands the drives applied at the
+previous sample, as far as they read them (:mod:`.elements_c`). Call ``dax_step`` once
+per sample period ``DAX_H``; send the commands to the drives (their DAC, slew limit and
+computation delay are the drive's). No allocation, no globals but constants; ``math.h`` only (``fabs``, ``floor``,
 ``copysign``, ``ldexp``; ``tanhf`` in ``float``).
 
 Every constant is a hexadecimal float literal, so the C holds the design's numbers

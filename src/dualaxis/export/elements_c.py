@@ -8,7 +8,9 @@ takes what a look-ahead interpolator has, the next ``PREFIX_PREVIEW`` set-points
 (``ahead_x[j] = r[k+1+j]``, held at the path's end), and keeps the past
 ``PREFIX_HISTORY`` set-points itself (the start held before the first sample, as the
 simulators hold it). The reversal pulse reads the next commanded reversal from the
-inputs (``rev_next_*``, ``rev_sign_*``). See ``docs/export.md``.
+inputs (``rev_next_*``, ``rev_sign_*``), the disturbance observer the command each drive
+applied at the previous sample (``applied_*``: after its DAC and slew limit, which are
+the drive's). See ``docs/export.md``.
 """
 
 from __future__ import annotations

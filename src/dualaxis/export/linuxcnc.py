@@ -179,7 +179,7 @@ def _pin_notes(design: Any) -> list[str]:
             out.append(
                 f"    without a read-back: net {a}-out dualaxis-xy.0.{name.replace('_', '-')} "
                 f"(the {a}-out signal above: HAL hands it over at the next period; exact "
-                "unless the DAC quantises or a slew limit acts)"
+                "unless the DAC quantises or clips or a slew limit acts: approximated)"
             )
     return out
 
