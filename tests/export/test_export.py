@@ -201,7 +201,7 @@ def test_linuxcnc_pid_mapping_matches_a_model_of_pid(tmp_path):
     assert {"dualaxis.ini", "dualaxis.hal", "dualaxis_xy.comp", "dax.c", "dax.h"} <= set(files)
     notes = files["README-linuxcnc.txt"]
     assert "cannot be held by pid" in notes and "derivative filter" in notes
-    assert 'include "dax.h";' in files["dualaxis_xy.comp"]
+    assert 'include "dax.c";' in files["dualaxis_xy.comp"]
     ini = files["dualaxis.ini"]
     assert f"P = {4e4 / 1000.0!r}" in ini and "SERVO_PERIOD = 1000000" in ini
 

@@ -13,6 +13,7 @@ import subprocess
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import halcompile_stub
 import jsonschema
 import numpy as np
 import pytest
@@ -25,7 +26,8 @@ from dualaxis.axis_elements import ELEMENT_KINDS, Feedforward
 from dualaxis.cli.app import app
 from dualaxis.elements.drive import applied
 from dualaxis.export import controller_signals, export_design, export_files, replay_controller
-from dualaxis.export.linuxcnc import linuxcnc_pid_gains
+from dualaxis.export.elements_c import elements_c
+from dualaxis.export.linuxcnc import element_pins, linuxcnc_pid_gains
 from dualaxis.export.replay import c_inputs
 from dualaxis.io.design import parse_design
 
@@ -228,12 +230,12 @@ def test_linuxcnc_maps_ff1_ff2_and_states_the_rest():
     for kind in ("zpetc", "reversal-pulse", "friction-model-feedforward"):
         assert kind in full["README-linuxcnc.txt"]
     comp = full["dualaxis_xy.comp"]
-    assert "x_ahead-#[" in comp and "in.rev_next_x = rev_next_x;" in comp
+    assert "x_ahead-#[" in comp and "in.rev_next_x = pin_rev_next_x;" in comp
     # The observer: the component takes the applied commands as pins, the README says so.
     assert "disturbance-observer" in full["README-linuxcnc.txt"]
     for a in "xy":
         assert f'pin in float applied_{a} "{a.upper()}: V: the command' in comp
-        assert f"in.applied_{a} = applied_{a};" in comp
+        assert f"in.applied_{a} = pin_applied_{a};" in comp
         assert f"net {a}-out dualaxis-xy.0.applied-{a}" in full["README-linuxcnc.txt"]
 
 
@@ -265,3 +267,81 @@ def test_an_element_without_c_is_refused_by_name(tmp_path, monkeypatch):
     assert r.exit_code == 2 and "'custom-ff' axis element has no C" in r.output
     assert "Traceback" not in r.output and not out.exists()
     assert len(r.output.strip().splitlines()) == 1
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler (cc) on this machine")
+@pytest.mark.parametrize("elements", [True, False], ids=["all-elements", "no-element"])
+def test_the_linuxcnc_component_compiles_and_runs_the_controller(tmp_path, elements):
+    """The ``.comp``'s C, laid out as halcompile lays it out (``halcompile_stub``), with
+    warnings as errors, driven pin by pin with a run's signals in HAL units (mm): its
+    outputs are the reference's commands (within the mm round trip's rounding)."""
+    design, _, sig, ref = _case("all-koren")
+    if not elements:
+        nc = 6 + design.system.compensator.n_params
+        design = replace(design, system=design.system.with_elements(()), params=design.params[:nc])
+        ref = replay_controller(design, sig)
+    files = export_files(design, "linuxcnc")
+    for name in ("dax.h", "dax.c", "dualaxis_xy.comp"):
+        (tmp_path / name).write_text(files[name])
+    el = elements_c(design.system, design.params_2d)
+    cols = ["ref_x", "ref_y", "pos_x", "pos_y", "sin_theta", "cos_theta", "theta"]
+    cols += [f"ahead_{a}[{j}]" for a in "xy" for j in range(el.preview)]
+    cols += [name for name, _ in element_pins(el)]
+    inputs = c_inputs(design, sig)
+    assert inputs.shape[1] == len(cols)
+    hal = {"x_cmd": "ref_x", "y_cmd": "ref_y", "x_fb": "pos_x", "y_fb": "pos_y"}
+    pins = halcompile_stub.parse(files["dualaxis_xy.comp"])[0]
+    setup, feed, used = [], [], set()
+    nf = 0
+    for name, kind, n, d, _ in pins:
+        if kind == "bit":
+            assert name == "enable"
+            setup.append(f"    inst.{name} = &enable;")
+            continue
+        for j in range(n) if n else [None]:
+            ref_name = f"{name}[{j}]" if n else name
+            setup.append(f"    inst.{ref_name} = &f[{nf}];")
+            if d == "in":
+                col = f"ahead_{name[0]}[{j}]" if n else hal.get(name, name)
+                scale = " * 1e3" if col in hal.values() or n else ""
+                feed.append(f"        f[{nf}] = row[{cols.index(col)}]{scale};")
+                used.add(col)
+            nf += 1
+    assert used == set(cols)  # every input reaches a pin
+    driver = f"""
+#include <stdio.h>
+int main(int argc, char **argv)
+{{
+    static hal_float_t f[{nf}];
+    static hal_bit_t enable = 1;
+    static double row[{len(cols)}];
+    struct __comp_state inst;
+    FILE *in, *out;
+    memset(&inst, 0, sizeof inst);
+{chr(10).join(setup)}
+    if (argc != 3 || !(in = fopen(argv[1], "rb")) || !(out = fopen(argv[2], "wb"))) return 2;
+    while (fread(row, sizeof(double), {len(cols)}, in) == {len(cols)}) {{
+        double res[2];
+{chr(10).join(feed)}
+        _(&inst, 1000000L);
+        res[0] = *inst.x_out;
+        res[1] = *inst.y_out;
+        fwrite(res, sizeof(double), 2, out);
+    }}
+    fclose(in);
+    fclose(out);
+    return 0;
+}}
+"""
+    src = tmp_path / "dualaxis_xy.c"
+    src.write_text(halcompile_stub.translation_unit(files["dualaxis_xy.comp"], driver))
+    build = [CC, "-std=gnu99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off",
+             f"-I{tmp_path}", str(src), "-o", str(tmp_path / "comp"), "-lm"]  # fmt: skip
+    p = subprocess.run(build, capture_output=True, text=True, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    (tmp_path / "in.bin").write_bytes(inputs.tobytes())
+    subprocess.run([str(tmp_path / "comp"), "in.bin", "out.bin"], check=True, cwd=tmp_path)
+    out = np.frombuffer((tmp_path / "out.bin").read_bytes()).reshape(-1, 2)
+    assert out.shape == (ref.shape[0], 2)
+    peak = np.max(np.abs(ref[:, :2]), axis=0)
+    assert np.all(np.max(np.abs(out - ref[:, :2]), axis=0) <= 1e-9 * peak)

@@ -186,7 +186,7 @@ def _pin_notes(design: Any) -> list[str]:
 
 COMP_TEMPLATE = """\
 component dualaxis_xy "PROVENANCE: both axis PIDs and the cross-coupling compensator";
-include "dax.h";
+include "dax.c";
 pin in float x_cmd "X reference, mm";
 pin in float x_fb "X measured position, mm";
 pin in float y_cmd "Y reference, mm";
@@ -203,12 +203,17 @@ variable int running = 0;
 function _;
 license "MIT";
 ;;
-#include "dax.c"
+/* dax.c is included above, before halcompile's pin macros. Each pin is a macro of its
+ * name, and some pins share their name with the dax_inputs member they fill: the pins
+ * are read first, then those macros are undefined before the members are named. */
 
 FUNCTION(_) {
     dax_inputs in;
     dax_outputs out;
-    if (!enable) {
+    int j = 0;
+@READ@    (void)j;
+    (void)period;
+@UNDEF@    if (!enable) {
         running = 0;
         x_out = 0.0;
         y_out = 0.0;
@@ -222,10 +227,7 @@ FUNCTION(_) {
     in.ref_y = y_cmd * 1e-3;
     in.pos_x = x_fb * 1e-3;
     in.pos_y = y_fb * 1e-3;
-    in.sin_theta = sin_theta;
-    in.cos_theta = cos_theta;
-    in.theta = theta;
-@INPUTS@    dax_step(&state, &in, &out);
+@AHEAD@@FILL@    dax_step(&state, &in, &out);
     x_out = out.u_x;
     y_out = out.u_y;
     contour_error = out.eps * 1e3;
@@ -254,19 +256,26 @@ def _comp(design: Any, title: str) -> str:
     ``PREVIEW`` commanded positions per axis (mm) and every other member they declare
     (:func:`element_pins`: the next commanded reversals, the applied commands)."""
     el = elements_c(design.system, design.params_2d)
-    pins, inputs = "", ""
+    pins = ahead = ""
     if el.preview:
         for a in "xy":
             pins += f'pin in float {a}_ahead-#[{el.preview}] "{a.upper()} reference 1..{el.preview} samples ahead, mm";\n'
-        inputs += (
-            f"    for (int j = 0; j < {el.preview}; ++j) {{\n"
+        ahead = (
+            f"    for (j = 0; j < {el.preview}; ++j) {{\n"
             "        in.ahead_x[j] = x_ahead(j) * 1e-3;\n        in.ahead_y[j] = y_ahead(j) * 1e-3;\n    }\n"
         )
+    same = ["sin_theta", "cos_theta", "theta"]  # pins named as the members they fill
     for name, what in element_pins(el):
         pins += f'pin in float {name} "{what}";\n'
-        inputs += f"    in.{name} = {name};\n"
+        same.append(name)
+    read = "".join(f"    const dax_real pin_{n} = {n};\n" for n in same)
+    undef = "".join(f"#undef {n}\n" for n in same)
+    fill = "".join(f"    in.{n} = pin_{n};\n" for n in same)
     return (
         COMP_TEMPLATE.replace("PROVENANCE", title)
         .replace("@PINS@", pins)
-        .replace("@INPUTS@", inputs)
+        .replace("@AHEAD@", ahead)
+        .replace("@READ@", read)
+        .replace("@UNDEF@", undef)
+        .replace("@FILL@", fill)
     )
