@@ -9,6 +9,8 @@ Kinds
 ``none``    (:mod:`.none`)   ``d = 0``, the paper's Case 1.
 ``pid``     (:mod:`.pid`)    Koren's cross-coupling PID on ``eps``.
 ``neural``  (:mod:`.neural`) the paper's 2-H-1 network on ``(eps, D eps)``.
+``variable-gain`` (:mod:`.variable_gain`) Koren & Lo's CCC with gains that follow the
+            path's tangent and curvature.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dualaxis.compensators.neural import NeuralCompensator
 from dualaxis.compensators.none import NoCompensator
 from dualaxis.compensators.pid import PIDCompensator
 from dualaxis.compensators.registry import KINDS, compensator_class, make_compensator, register
+from dualaxis.compensators.variable_gain import VariableGainCompensator
 
 __all__ = [
     "KINDS",
@@ -27,6 +30,7 @@ __all__ = [
     "NeuralCompensator",
     "NoCompensator",
     "PIDCompensator",
+    "VariableGainCompensator",
     "check_filter",
     "compensator_class",
     "make_compensator",

@@ -107,6 +107,12 @@ class CompiledStage(NamedTuple):
     init: Any
     update: Any
     settings: np.ndarray
+    #: Optional: ``couple(ws, cp, cs, ex, ey, eps, sin, cos, kappa, d, dx, dy, n, h)``, a
+    #: compensator that reads the axis errors ``ex, ey`` (m) and the path's direction and
+    #: curvature (1/m) of the sample and sets the corrections ``dx, dy`` (V) of the two
+    #: axes itself (:meth:`Compensator.reference_couple`); ``update`` is then not called.
+    #: Without it the loop calls ``update`` and distributes ``d`` by Eq. 3.
+    couple: Any = None
 
 
 class CCode(NamedTuple):
@@ -123,6 +129,14 @@ class CCode(NamedTuple):
     state: tuple[str, ...]
     step: str
     constants: str
+    #: Optional statements run in ``dax_step`` before the compensator's step, which may set
+    #: its input ``eps_c`` (m; Eq. 1's ``eps`` by default) and the gains ``gain_x``,
+    #: ``gain_y`` of its output on the axes (``+gain_x d``, ``-gain_y d``; by default
+    #: ``in->sin_theta``, ``in->cos_theta``), reading ``in``.
+    coupling: str = ""
+    #: Member declarations of ``dax_inputs`` the compensator reads (``"dax_real curvature;"``):
+    #: only names of :data:`dualaxis.export.replay.COMPENSATOR_INPUTS`.
+    inputs: tuple[str, ...] = ()
 
 
 def c_double(value: float) -> str:
@@ -160,6 +174,9 @@ class Compensator:
     #: the axis norms and refine only the candidates they cannot reject (a speed policy;
     #: rejected candidates then report those lower bounds).
     screens_with_lower_bounds: ClassVar[bool] = False
+    #: What the certificate's terms (:meth:`linear_map`, :meth:`eps_gain`, ...) leave out
+    #: of the law as simulated, in words ("": nothing); carried by ``Certificate.scope``.
+    certificate_scope: ClassVar[str] = ""
 
     # ------------------------------------------------------------------ parameters
     @property
@@ -227,6 +244,28 @@ class Compensator:
     def reference_step(self, state: Any, params: np.ndarray, eps: np.ndarray) -> np.ndarray:
         """One sample of the reference update: ``(B,)`` contour errors (m) -> ``d`` (V)."""
         raise NotImplementedError
+
+    def reference_couple(
+        self,
+        state: Any,
+        params: np.ndarray,
+        eps: np.ndarray,
+        e_x: np.ndarray,
+        e_y: np.ndarray,
+        sin_t: float,
+        cos_t: float,
+        kappa: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One sample of the compensator in the loop: ``(d, dx, dy)`` (V), its output and the
+        corrections it adds to the X and Y commands, from the Eq. 1 contour error ``eps``,
+        the axis errors ``e_x, e_y`` (m, ``(B,)``), the path direction and its curvature
+        ``kappa`` (1/m) at the reference point.
+
+        Default: :meth:`reference_step` on ``eps``, distributed by Eq. 3
+        (``+sin(theta) d``, ``-cos(theta) d``). A compensator that couples otherwise (the
+        variable-gain CCC) overrides this and gives its compiled stage a ``couple``."""
+        d = self.reference_step(state, params, eps)
+        return d, sin_t * d, -cos_t * d
 
     @classmethod
     def declares_compiled(cls) -> bool:

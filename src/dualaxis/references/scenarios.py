@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -72,6 +73,19 @@ class Reference:
     theta: np.ndarray
     load_x: np.ndarray | None = None
     load_y: np.ndarray | None = None
+    #: Signed path curvature at each reference point (1/m, positive turning left), where
+    #: the geometry knows it (a path's); ``None``: :meth:`curvature` estimates it.
+    kappa: np.ndarray | None = None
+
+    def curvature(self) -> np.ndarray:
+        """``(K+1,)`` signed curvature (1/m) of the path at each reference point: ``kappa``
+        if given, else the turn of the tangent angle over the arc length between the
+        neighbouring samples, ``(theta[k+1] - theta[k-1]) / (|p[k+1] - p[k]| + |p[k] -
+        p[k-1]|)`` (ends held; 0 where the reference does not move; turns wrapped to
+        ``(-pi, pi]``)."""
+        if self.kappa is not None:
+            return np.asarray(self.kappa, dtype=float)
+        return sampled_curvature(self.x, self.y, self.theta)
 
     @property
     def commanded(self) -> tuple[bool, bool]:
@@ -254,6 +268,21 @@ class TrajectoryScenario:
 
     def as_dict(self) -> dict:
         return {"kind": self.name, **self.settings, **_loads_dict(self.load_x, self.load_y)}
+
+
+def sampled_curvature(x: Any, y: Any, theta: Any) -> np.ndarray:
+    """The curvature (1/m) of a sampled path from its tangent angle (rad): see
+    :meth:`Reference.curvature`."""
+    x, y, th = (np.asarray(a, dtype=float) for a in (x, y, theta))
+    if x.size < 2:
+        return np.zeros(x.size)
+    ds = np.hypot(np.diff(x), np.diff(y))
+    length = np.r_[ds, 0.0] + np.r_[0.0, ds]
+    turn = np.r_[th[1:], th[-1]] - np.r_[th[0], th[:-1]]
+    turn = (turn + math.pi) % (2.0 * math.pi) - math.pi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = turn / length
+    return np.where(length > 0.0, k, 0.0)
 
 
 def tangent_angle(x: np.ndarray, y: np.ndarray) -> np.ndarray:

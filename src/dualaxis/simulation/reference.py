@@ -3,7 +3,8 @@
 One call simulates ``B`` candidates (rows of a parameter population) on the same
 plants and scenario. At each sample ``k``: measure ``y[k] = C x[k]``, form the tracking
 errors and the contour error (Eq. 1 with ``theta[k]``), run the compensator and the two
-2-DOF PIDs, add ``+C_x d`` / ``-C_y d`` (Eq. 3), saturate, pass the command through
+2-DOF PIDs, add its corrections (``+C_x d`` / ``-C_y d``, Eq. 3; the compensator's own
+gains where it couples otherwise: :meth:`~dualaxis.compensators.Compensator.reference_couple`), saturate, pass the command through
 each axis's drive (:class:`~dualaxis.elements.drive.Drive`: DAC, slew limit, optional one-sample
 delay) and hold it, less the scenario's load, over ``[t_k, t_{k+1})`` through the exact
 ZOH plant -- or, with friction, through sub-steps of the plant with the friction force
@@ -213,6 +214,7 @@ def simulate_reference(
     series = ("x", "y", "e_x", "e_y", "contour_error", "u_x", "u_y", "d")
     out = {n: np.empty((nb, nk)) for n in series}
     sin_t, cos_t = np.sin(ref.theta), np.cos(ref.theta)
+    kappa = ref.curvature()
     elements = _Elements(system, params, ref) if system.elements else None
     ux = uy = np.zeros(nb)  # the commands applied at the previous sample, V
     for k in range(nk):
@@ -227,14 +229,17 @@ def simulate_reference(
         ex = ref.x[k] - mx
         ey = ref.y[k] - my
         eps_seen = line_contour_error(ex, ey, sin_t[k], cos_t[k])
-        d = comp.reference_step(comp_state, pc, eps_seen)
+        # The compensator's output and its corrections of the two commands (Eq. 3).
+        d, dx, dy = comp.reference_couple(
+            comp_state, pc, eps_seen, ex, ey, sin_t[k], cos_t[k], kappa[k]
+        )
         if elements is None:
-            ux, in_x = act_x.step_command(pid_x.step(ref.x[k], mx, sin_t[k] * d))
-            uy, in_y = act_y.step_command(pid_y.step(ref.y[k], my, -cos_t[k] * d))
+            ux, in_x = act_x.step_command(pid_x.step(ref.x[k], mx, dx))
+            uy, in_y = act_y.step_command(pid_y.step(ref.y[k], my, dy))
         else:
             add_x, add_y, rp_x, rp_y = elements.step(k, ref.x[k], ref.y[k], mx, my, ux, uy)
-            ux, in_x = act_x.step_command(pid_x.step(rp_x, mx, sin_t[k] * d + add_x))
-            uy, in_y = act_y.step_command(pid_y.step(rp_y, my, -cos_t[k] * d + add_y))
+            ux, in_x = act_x.step_command(pid_x.step(rp_x, mx, dx + add_x))
+            uy, in_y = act_y.step_command(pid_y.step(rp_y, my, dy + add_y))
         # The reported errors are the tool's: from the true positions.
         tex, tey = ref.x[k] - yx, ref.y[k] - yy
         eps = line_contour_error(tex, tey, sin_t[k], cos_t[k])

@@ -260,16 +260,21 @@ class PathScenario:
             s = np.maximum.accumulate(self.motion.s(t - self.dwell_before))
             x, y = self.path.point(s)
             theta = self.path.heading(s)
+            kappa = np.asarray(self.path.curvature(s), dtype=float)
             if len(self._memo) >= 4:
                 self._memo.clear()
-            self._memo[key] = (s, Reference(t=t, x=x, y=y, theta=theta))
+            self._memo[key] = (s, Reference(t=t, x=x, y=y, theta=theta, kappa=kappa))
         return self._memo[key]
 
     def sample(self, sample_time: float) -> Reference:
         """The reference on ``t_k = k h``: position on the path at ``s(t)`` and the tangent
         angle there (unwrapped along the path; held at the start and end while at rest)."""
         ref = self._sampled(sample_time)[1]
-        return Reference(t=ref.t.copy(), x=ref.x.copy(), y=ref.y.copy(), theta=ref.theta.copy())
+        assert ref.kappa is not None  # set by _sampled
+        return Reference(
+            t=ref.t.copy(), x=ref.x.copy(), y=ref.y.copy(), theta=ref.theta.copy(),
+            kappa=ref.kappa.copy(),
+        )  # fmt: skip
 
     def window(self, sample_time: float, tags: str | Sequence[str] | None = None) -> np.ndarray:
         """Evaluation weights ``(K+1,)`` for the path metrics of

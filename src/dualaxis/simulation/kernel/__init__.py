@@ -215,6 +215,7 @@ def _pack_all(
         _f64(np.cos(theta)),
         _f64(_trapezoid_weights(ref.t)),
         _f64(ref.loads()),
+        _f64(ref.curvature()),
     )
     if not system.elements:
         args = (plant, control, reference, drives)

@@ -167,6 +167,8 @@ def loop_sources(stage: CompiledStage, elements: tuple = ()) -> list[Path]:
     compiled from, sorted."""
     template = _template()
     fns = [template.kernel, stage.init, stage.update]
+    if stage.couple is not None:
+        fns.append(stage.couple)
     fns += [f for el in elements for f in (el.init, el.update)]
     if elements:
         fns.append(pid_axis_el)
@@ -179,7 +181,8 @@ def _digest(stage: CompiledStage, elements: tuple = (), text: str = "") -> str:
     for f in loop_sources(stage, elements):
         h.update(str(f.relative_to(_PACKAGE) if f.is_relative_to(_PACKAGE) else f.name).encode())
         h.update(f.read_bytes())
-    for fn in (stage.init, stage.update, *(f for el in elements for f in (el.init, el.update))):
+    own = (stage.init, stage.update) if stage.couple is None else (stage.init, stage.update, stage.couple)
+    for fn in (*own, *(f for el in elements for f in (el.init, el.update))):
         py = getattr(fn, "py_func", fn)
         h.update(f"{py.__module__}.{py.__qualname__}".encode())
     if elements:
@@ -193,7 +196,9 @@ def kernel_for(
     """The compiled loop (the template's ``kernel``) with ``stage`` as its compensator and
     the axis elements' compiled updates ``elements`` chained in order
     (:mod:`.element_chain`), one generated copy per combination."""
-    key: tuple[Any, ...] = (stage.init, stage.update, *((el.init, el.update) for el in elements))
+    key: tuple[Any, ...] = (
+        stage.init, stage.update, stage.couple, *((el.init, el.update) for el in elements)
+    )  # fmt: skip
     with _LOCK:
         if key in _BUILT:
             return _BUILT[key]
@@ -217,6 +222,8 @@ def kernel_for(
         # Bound before the first call, when numba compiles (or loads) the loop.
         setattr(module, "compensator_init", stage.init)  # noqa: B010 - a dynamic module
         setattr(module, "compensator_update", stage.update)  # noqa: B010
+        if stage.couple is not None:  # a compensator that distributes its output itself
+            setattr(module, "compensator_couple", stage.couple)  # noqa: B010
         for i, el in enumerate(elements):
             setattr(module, f"element_init_{i}", el.init)
             setattr(module, f"element_update_{i}", el.update)

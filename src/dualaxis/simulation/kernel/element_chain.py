@@ -28,8 +28,8 @@ _EDITS = (
         "    gains, ctrl, pc, csettings, h, gain_sched, erows, esettings, elayout = control\n",
     ),
     (
-        "    t, rx, ry, sn, cs, tw, loads = reference\n",
-        "    t, rx, ry, sn, cs, tw, loads, esig = reference\n",
+        "    t, rx, ry, sn, cs, tw, loads, kk = reference\n",
+        "    t, rx, ry, sn, cs, tw, loads, kk, esig = reference\n",
     ),
     (
         "    ws = compensator_init(cp, csettings, n)\n",
@@ -45,11 +45,11 @@ _EDITS = (
         "    h, scheduled, gk, gain_sched, ctrl_x, ctrl_y, cp, csettings, ws, pst_x, pst_y, el = ctl\n",
     ),
     (
-        "    pid_axis(gk, 0, ctrl_x, h, rxk, mx, snk, d, pst_x, ux, n)\n"
-        "    pid_axis(gk, 3, ctrl_y, h, ryk, my, -csk, d, pst_y, uy, n)\n",
+        "    pid_axis(gk, 0, ctrl_x, h, rxk, mx, 1.0, dx, pst_x, ux, n)\n"
+        "    pid_axis(gk, 3, ctrl_y, h, ryk, my, 1.0, dy, pst_y, uy, n)\n",
         "    elements_update(el, k, n, h, rxk, ryk, mx, my, ux, uy)\n"
-        "    pid_axis_el(gk, 0, ctrl_x, h, el[2], mx, snk, d, el[0], pst_x, ux, n)\n"
-        "    pid_axis_el(gk, 3, ctrl_y, h, el[3], my, -csk, d, el[1], pst_y, uy, n)\n",
+        "    pid_axis_el(gk, 0, ctrl_x, h, el[2], mx, 1.0, dx, el[0], pst_x, ux, n)\n"
+        "    pid_axis_el(gk, 3, ctrl_y, h, el[3], my, 1.0, dy, el[1], pst_y, uy, n)\n",
     ),
 )
 

@@ -34,8 +34,8 @@ arrays as a struct, so grouping costs nothing: ``docs/performance.md``):
                per friction sub-step), output rows, friction settings and half rows
 ``control``    ``(gains, ctrl, pc, csettings, h, gain_sched)``: per-candidate gains and
                compensator parameters, PID structures, sample time, gain schedule
-``reference``  ``(t, rx, ry, sn, cs, tw, loads)``: the sampled reference, its trapezoid
-               weights and the load disturbances
+``reference``  ``(t, rx, ry, sn, cs, tw, loads, kk)``: the sampled reference, its
+               trapezoid weights, the load disturbances and the path's curvature
 ``drives``     ``(drive, noise)``: drive settings and encoder noise per axis
 ``path``       ``(pseg, pwin, pset)``: the path stage's chords, weights and settings
 ``outputs``    ``(out, raw, praw)``: series, raw metrics, raw path figures
@@ -103,7 +103,7 @@ def block(i0, i1, m, plant, control, reference, drives, path, mode, targets, out
         ax[m], bx[m], cx[m], ay[m], by[m], cy[m], mech[m], vx[m], vy[m]
     )  # fmt: skip
     gains, ctrl, pc, csettings, h, gain_sched = control
-    t, rx, ry, sn, cs, tw, loads = reference
+    t, rx, ry, sn, cs, tw, loads, kk = reference
     drive, noise = drives
     drive, noise = drive[m], noise[m]
     pseg, pwin, pset = path
@@ -153,6 +153,7 @@ def block(i0, i1, m, plant, control, reference, drives, path, mode, targets, out
     pst_y = np.zeros((3, n))
     yx, yy, ex, ey = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
     eps, d, ux, uy = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    dx, dy = np.zeros(n), np.zeros(n)  # the compensator's corrections of the commands, V
     ws = compensator_init(cp, csettings, n)
     ma, acc = metrics_init(n)
     pidx, pacc = path_init(n, int(pset[2]))
@@ -190,9 +191,9 @@ def block(i0, i1, m, plant, control, reference, drives, path, mode, targets, out
     fpx, fpy = np.zeros(n), np.zeros(n)  # friction force of the last sub-step, V
 
     # The block's state, grouped as the per-sample halves use it.
-    ref = (t, rx, ry, sn, cs, loads)
+    ref = (t, rx, ry, sn, cs, loads, kk)
     ctl = (h, scheduled, gk, gain_sched, ctrl_x, ctrl_y, cp, csettings, ws, pst_x, pst_y)
-    sig = (yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y)
+    sig = (yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y, dx, dy)
     drv = (
         sensing,
         acting,
@@ -223,13 +224,28 @@ def block(i0, i1, m, plant, control, reference, drives, path, mode, targets, out
 
 
 @_inline
+def _eq3_couple(ws, cp, csettings, ex, ey, eps, snk, csk, kk, d, dx, dy, n, h):
+    """The compensator's update on the Eq. 1 contour error, its output distributed by
+    Eq. 3: ``+sin(theta) d`` on X, ``-cos(theta) d`` on Y (``CompiledStage.couple``'s
+    default; the PIDs add ``1.0 * dx``, the same bits as ``sin(theta) * d``)."""
+    compensator_update(ws, cp, csettings, eps, d, n, h)
+    for j in range(n):
+        dx[j] = snk * d[j]
+        dy[j] = -csk * d[j]
+
+
+#: Rebound by build.py to a compensator's own ``CompiledStage.couple`` where it has one.
+compensator_couple = _eq3_couple
+
+
+@_inline
 def _controls(k, n, ref, ctl, sig, drv, pl):
     """The first half of sample ``k``: sensor, errors and Eq. 1, compensator, PIDs with
     the Eq. 3 feed-forward, actuator; leaves the positions, errors and applied commands
     of the sample in ``sig``."""
-    t, rx, ry, sn, cs, loads = ref
+    t, rx, ry, sn, cs, loads, kk = ref
     h, scheduled, gk, gain_sched, ctrl_x, ctrl_y, cp, csettings, ws, pst_x, pst_y = ctl
-    yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y = sig
+    yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y, dx, dy = sig
     sensing, acting, noise, drive_x, drive_y, prev_x, prev_y, held_x, held_y, held2_x, held2_y = drv
     ax, bx, cx, ay, by, cy, sx, sy, tmp, fric_x, fric_y = pl
     rxk, ryk, snk, csk = rx[k], ry[k], sn[k], cs[k]
@@ -243,9 +259,9 @@ def _controls(k, n, ref, ctl, sig, drv, pl):
         sense(yx, noise[0, k], drive_x[4], mx, n)
         sense(yy, noise[1, k], drive_y[4], my, n)
     errors(rxk, ryk, snk, csk, mx, my, ex, ey, eps, n)
-    compensator_update(ws, cp, csettings, eps, d, n, h)
-    pid_axis(gk, 0, ctrl_x, h, rxk, mx, snk, d, pst_x, ux, n)
-    pid_axis(gk, 3, ctrl_y, h, ryk, my, -csk, d, pst_y, uy, n)
+    compensator_couple(ws, cp, csettings, ex, ey, eps, snk, csk, kk[k], d, dx, dy, n, h)
+    pid_axis(gk, 0, ctrl_x, h, rxk, mx, 1.0, dx, pst_x, ux, n)
+    pid_axis(gk, 3, ctrl_y, h, ryk, my, 1.0, dy, pst_y, uy, n)
     if acting:
         actuate(ux, drive_x, prev_x, held_x, held2_x, in_x, n)
         actuate(uy, drive_y, prev_y, held_y, held2_y, in_y, n)
@@ -257,8 +273,8 @@ def _controls(k, n, ref, ctl, sig, drv, pl):
 def _plants(k, n, ref, sig, pl, fr):
     """The second half of sample ``k``: both plants over the sample (ZOH, or friction
     sub-steps) from the applied commands less the loads."""
-    t, rx, ry, sn, cs, loads = ref
-    yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y = sig
+    t, rx, ry, sn, cs, loads, kk = ref
+    yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y, dx, dy = sig
     ax, bx, cx, ay, by, cy, sx, sy, tmp, fric_x, fric_y = pl
     mech_x, mech_y, vx, vy, zx, zy, fpx, fpy = fr
     if fric_x:
@@ -283,7 +299,7 @@ def _time_loop(i0, n, n_out, nk, metrics, ref, ctl, sig, drv, pl, fr, met, out):
     them on one thread, the same bits: 515 -> 456 ns per sample for 12 candidates, 649 ->
     558 ns for 16, 1872 -> 1837 ns for 64 (paper-xy-ideal, neural)."""
     t = ref[0]
-    yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y = sig
+    yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y, dx, dy = sig
     ma, acc, tw, tx, ty, do_x, do_y = met
     for k in range(nk):
         tk = t[k]
@@ -303,7 +319,7 @@ def _time_loop_traced(n, nk, ref, ctl, sig, drv, pl, fr, met, trc):
     every step run takes made that loop 2-3 % slower (measured); the samples themselves
     are the same two halves, :func:`_controls` and :func:`_plants`."""
     t = ref[0]
-    yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y = sig
+    yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y, dx, dy = sig
     ma, acc, tw, tx, ty, do_x, do_y = met
     pseg, closed, cap, pidx, pacc, pwin = trc
     for k in range(nk):
