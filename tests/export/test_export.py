@@ -10,6 +10,7 @@ passed through the drive's DAC, are the simulator's commands bit for bit.
 from __future__ import annotations
 
 import functools
+from dataclasses import replace
 import json
 import math
 import shutil
@@ -29,6 +30,7 @@ from dualaxis.cli.app import app
 from dualaxis.elements.drive import applied
 from dualaxis.export import controller_signals, export_design, export_files, replay_controller
 from dualaxis.export.linuxcnc import linuxcnc_pid_gains
+from dualaxis.export.replay import c_inputs
 from dualaxis.io.design import parse_design
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,6 +46,9 @@ NEURAL = {
 }
 PD = {"kind": "pid", "kp": 2e3, "kd": 20.0, "N": 500.0}
 PID = {"kind": "pid", "kp": 2e3, "ki": 5e3, "kd": 20.0}
+#: Koren & Lo's variable gains on the arc's curvature (1/R = 100 1/m), unguarded.
+VARIABLE_GAIN = {"kind": "variable-gain", "kp": 2e3, "kd": 20.0, "N": 500.0,
+                 "max_correction": math.inf}  # fmt: skip
 
 
 def _design(
@@ -74,6 +79,8 @@ CASES = {
     "pid-i-pd-ideal-derivative": _design(PID, "i-pd", N="inf"),
     "neural-parallel": _design(NEURAL),
     "neural-i-pd-saturating": _design({**NEURAL, "w2": [50.0, -30.0, 20.0]}, "i-pd", u_max=0.5),
+    "variable-gain-pd": _design(VARIABLE_GAIN),
+    "variable-gain-pid-i-pd": _design({**VARIABLE_GAIN, "ki": 5e3, "max_correction": 0.01}, "i-pd"),
 }
 
 
@@ -113,7 +120,7 @@ def test_exported_c_matches_the_reference_at_every_sample(tmp_path, case, real):
     design = CASES[case]
     _, sig, ref = _case(case)
     export_design(design, "c", tmp_path / "c", source=case, real=real)
-    c = _compile_and_replay(tmp_path / "c", sig)
+    c = _compile_and_replay(tmp_path / "c", c_inputs(design, sig))
     assert c.shape == ref.shape
     if real == "float":  # single precision: positions in m keep ~7 digits (docs/export.md)
         peak = np.max(np.abs(ref), axis=0)
@@ -124,14 +131,14 @@ def test_exported_c_matches_the_reference_at_every_sample(tmp_path, case, real):
     np.testing.assert_array_equal(c, ref)
 
 
-def _compile_and_replay(tmp_path, sig) -> np.ndarray:
+def _compile_and_replay(tmp_path, inputs) -> np.ndarray:
     exe = tmp_path / "replay"
     build = [CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
              "-ffp-contract=off", f"-I{tmp_path}", str(DRIVER), str(tmp_path / "dax.c"),
              "-o", str(exe), "-lm"]  # fmt: skip
     p = subprocess.run(build, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
-    (tmp_path / "in.bin").write_bytes(np.ascontiguousarray(sig.stacked()).tobytes())
+    (tmp_path / "in.bin").write_bytes(np.ascontiguousarray(inputs).tobytes())
     subprocess.run([str(exe), str(tmp_path / "in.bin"), str(tmp_path / "out.bin")], check=True)
     return np.frombuffer((tmp_path / "out.bin").read_bytes()).reshape(-1, 4)
 
@@ -158,7 +165,7 @@ def test_a_gain_schedule_is_exported_and_followed_by_angle(tmp_path):
     np.testing.assert_array_equal(ref[:, 2], res.d[0])
     assert not np.array_equal(ref, replay_controller(design, sig))  # the schedule acts
     export_design(design, "c", tmp_path / "c", schedule=table)
-    c = _compile_and_replay(tmp_path / "c", sig)
+    c = _compile_and_replay(tmp_path / "c", c_inputs(design, sig))
     scale = np.maximum(np.abs(ref), np.abs(ref[:, 2:3]))
     assert np.max(np.abs(c - ref) / np.maximum(scale, 1e-300)) <= 1e-12
     doc = json.loads(export_files(design, "json", schedule=table)["dualaxis.json"])
@@ -269,3 +276,17 @@ def test_a_compensator_without_c_is_refused_by_name():
     custom = design.with_system(design.system.with_compensator(Custom(math.inf)))
     with pytest.raises(da.DesignError, match="'custom-ccc' compensator has no C implementation"):
         export_files(custom, "c")
+
+
+def test_the_variable_gain_compensator_reads_the_curvature_in_c_and_linuxcnc():
+    design = CASES["variable-gain-pd"]
+    _, sig, ref = _case("variable-gain-pd")
+    # The curvature is an input of its own, after the others; without it (zeros) the
+    # replay is the fixed-gain CCC's and differs from the run.
+    assert c_inputs(design, sig).shape[1] == sig.stacked().shape[1] + 1
+    flat = replay_controller(design, replace(sig, curvature=np.zeros_like(sig.ref_x)))
+    assert np.max(np.abs(flat[:, 0] - ref[:, 0])) > 1e-6
+    files = export_files(design, "linuxcnc")
+    assert "dax_real curvature;" in files["dax.h"]
+    comp = files["dualaxis_xy.comp"]
+    assert "pin in float curvature" in comp and "in.curvature = curvature * 1000.0;" in comp

@@ -12,7 +12,9 @@ the contour error ``eps`` (m); with axis elements also the next set-points and t
 commanded reversals they read (:mod:`.elements_c`). Call ``dax_step`` once per sample period ``DAX_H``; send
 the commands to the drives (their DAC, slew limit and computation delay are the
 drive's). No allocation, no globals but constants; ``math.h`` only (``fabs``, ``floor``,
-``copysign``, ``ldexp``; ``tanhf`` in ``float``).
+``copysign``, ``ldexp``, ``sqrt``; ``tanhf`` in ``float``). A compensator that reads more
+of the path (the variable-gain CCC: its curvature) declares its own members of
+``dax_inputs`` after the others (:data:`dualaxis.export.replay.COMPENSATOR_INPUTS`).
 
 Every constant is a hexadecimal float literal, so the C holds the design's numbers
 exactly. The statements follow the reference's order of operations, so that a compiler
@@ -82,7 +84,7 @@ typedef struct {
     PREFIX_real ref_x, ref_y; /* references, m */
     PREFIX_real pos_x, pos_y; /* measured positions, m */
     PREFIX_real sin_theta, cos_theta; /* path direction of the contour error (Eq. 1) */
-    PREFIX_real theta;    /* the path's tangent angle, rad (read by a gain schedule only) */@ELEMENT_INPUTS@
+    PREFIX_real theta;    /* the path's tangent angle, rad (read by a gain schedule only) */@ELEMENT_INPUTS@@COMP_INPUTS@
 } PREFIX_inputs;
 
 typedef struct {
@@ -166,7 +168,9 @@ void PREFIX_step(PREFIX_state *s, const PREFIX_inputs *in, PREFIX_outputs *out)
 {
     const PREFIX_real eps = in->sin_theta * (in->ref_x - in->pos_x)
                             - in->cos_theta * (in->ref_y - in->pos_y);
-    const PREFIX_real d = PREFIX_compensator_step(&s->compensator, eps);
+    /* The compensator's input and the gains of its output on the axes (Eq. 3). */
+    PREFIX_real eps_c = eps, gain_x = in->sin_theta, gain_y = in->cos_theta;
+@COUPLING@    const PREFIX_real d = PREFIX_compensator_step(&s->compensator, eps_c);
     PREFIX_pid_gains gx = PREFIX_GAINS_X, gy = PREFIX_GAINS_Y;
 @SCHEDULE_CALL@@ELEMENT_CALL@@PID_CALLS@
     out->d = d;
@@ -256,13 +260,13 @@ def c_files(
     step = "".join(f"    {line}\n" for line in code.step.splitlines())
     el = elements_c(system, design.params_2d)
     pid = (
-        "    out->u_x = PREFIX_pid_step(&s->x, &gx, in->ref_x, in->pos_x, in->sin_theta * d);\n"
-        "    out->u_y = PREFIX_pid_step(&s->y, &gy, in->ref_y, in->pos_y, -in->cos_theta * d);\n"
+        "    out->u_x = PREFIX_pid_step(&s->x, &gx, in->ref_x, in->pos_x, gain_x * d);\n"
+        "    out->u_y = PREFIX_pid_step(&s->y, &gy, in->ref_y, in->pos_y, -gain_y * d);\n"
     )
     if system.elements:  # the set-points and added commands of the elements (Eq. 3 + FF)
         pid = (
-            "    out->u_x = PREFIX_pid_step(&s->x, &gx, rp_x, in->pos_x, in->sin_theta * d + add_x);\n"
-            "    out->u_y = PREFIX_pid_step(&s->y, &gy, rp_y, in->pos_y, -in->cos_theta * d + add_y);\n"
+            "    out->u_x = PREFIX_pid_step(&s->x, &gx, rp_x, in->pos_x, gain_x * d + add_x);\n"
+            "    out->u_y = PREFIX_pid_step(&s->y, &gy, rp_y, in->pos_y, -gain_y * d + add_y);\n"
         )
     fields = "\n    ".join(f.replace("dax_real", "PREFIX_real") for f in code.state)
     subs = {
@@ -271,6 +275,8 @@ def c_files(
         "GAINS": gains,
         "COMP_CONSTANTS": code.constants.replace("dax_real", "PREFIX_real"),
         "COMP_STEP": step.replace("dax_real", "PREFIX_real"),
+        "COUPLING": "".join(f"    {line}\n" for line in code.coupling.splitlines()),
+        "COMP_INPUTS": "".join(f"\n    {m}" for m in code.inputs),
         "HEXH": c_double(h),
         "REAL": real,
         "TANH": (

@@ -28,6 +28,7 @@ import numpy as np
 
 from dualaxis.axis_elements import element_rows
 from dualaxis.export.elements_c import elements_c
+from dualaxis.export.replay import COMPENSATOR_INPUTS, compensator_inputs
 
 __all__ = ["element_feedforward", "linuxcnc_files", "linuxcnc_pid_gains"]
 
@@ -234,6 +235,10 @@ def _comp(design: Any, title: str) -> str:
             )
             pins += f'pin in float {name} "{what}";\n'
             inputs += f"    in.{name} = {name};\n"
+    for name in compensator_inputs(design):
+        unit, factor = COMPENSATOR_INPUTS[name]
+        pins += f'pin in float {name} "{name.replace("_", " ")}, {unit}";\n'
+        inputs += f"    in.{name} = {name} * {factor!r};\n"
     return (
         COMP_TEMPLATE.replace("PROVENANCE", title)
         .replace("@PINS@", pins)

@@ -27,9 +27,11 @@ from dualaxis.elements.drive import applied, measured
 from dualaxis.export.elements_c import elements_c
 
 __all__ = [
+    "COMPENSATOR_INPUTS",
     "SIGNAL_INPUTS",
     "ControllerSignals",
     "c_inputs",
+    "compensator_inputs",
     "controller_signals",
     "replay_controller",
 ]
@@ -45,6 +47,8 @@ class ControllerSignals:
     pos_x, pos_y : (K,) measured positions (the encoder's reading), m
     sin_theta, cos_theta : (K,) the path direction of Eq. 1
     theta : (K,) the path's tangent angle, rad (read by a gain schedule only)
+    curvature : (K,) the path's curvature at the reference, 1/m (read by a compensator
+        that declares it, :data:`COMPENSATOR_INPUTS`); ``None``: zeros
     """
 
     ref_x: np.ndarray
@@ -54,6 +58,7 @@ class ControllerSignals:
     sin_theta: np.ndarray
     cos_theta: np.ndarray
     theta: np.ndarray
+    curvature: np.ndarray | None = None
 
     def stacked(self) -> np.ndarray:
         """``(K, 7)`` columns ``ref_x, ref_y, pos_x, pos_y, sin_theta, cos_theta, theta``."""
@@ -89,6 +94,7 @@ def controller_signals(design, result) -> ControllerSignals:
         sin_theta=np.sin(ref.theta),
         cos_theta=np.cos(ref.theta),
         theta=np.asarray(ref.theta, float),
+        curvature=np.asarray(ref.curvature(), float),
     )
 
 
@@ -113,15 +119,20 @@ def replay_controller(design, signals: ControllerSignals, schedule=None) -> np.n
         raise DesignError("replay: the recorded signals contain a non-finite value")
     sched = None if schedule is None else schedule.gains_at(signals.theta)
     elements = _Elements(design, signals) if system.elements else None
+    kappa = np.zeros(columns.shape[0]) if signals.curvature is None else signals.curvature
     out = np.empty((columns.shape[0], 4))
     for k, (rx, ry, mx, my, s, co, _) in enumerate(columns):
         eps = line_contour_error(rx - mx, ry - my, s, co)
-        d = float(comp.reference_step(state, pc, np.array([eps]))[0])
+        dd, ddx, ddy = comp.reference_couple(
+            state, pc, np.array([eps]), np.array([rx - mx]), np.array([ry - my]), s, co,
+            float(kappa[k]),
+        )  # fmt: skip
+        d, dx, dy = float(dd[0]), float(ddx[0]), float(ddy[0])
         u = []
-        axes = [(0, rx, mx, s * d), (1, ry, my, -co * d)]
+        axes = [(0, rx, mx, dx), (1, ry, my, dy)]
         if elements is not None:  # set-points and added commands, as the simulators
             add_x, add_y, rp_x, rp_y = elements.step(k, rx, ry, mx, my)
-            axes = [(0, rp_x, mx, s * d + add_x), (1, rp_y, my, -co * d + add_y)]
+            axes = [(0, rp_x, mx, dx + add_x), (1, rp_y, my, dy + add_y)]
         for axis, r, y, ff in axes:
             settings, st = pids[axis]
             kp, ki, kd, b, c, tf, step, limit = settings
@@ -176,10 +187,26 @@ class _Elements:
             self.u[a] = np.full(1, applied(u[a], float(self.u[a][0]), dr.dac_step, low, high, step))
 
 
+#: ``dax_inputs`` members a compensator may read (``CCode.inputs``): the attribute of
+#: :class:`ControllerSignals` each carries, and its LinuxCNC pin's unit and factor to SI.
+COMPENSATOR_INPUTS = {"curvature": ("1/mm, positive turning left", 1e3)}
+
 #: ``dax_inputs`` members an element may read beyond the reference, and the row of the
 #: reference signals (:mod:`dualaxis.axis_elements.signals`) each carries.
 SIGNAL_INPUTS = {"rev_next_x": NEXT_X, "rev_next_y": NEXT_Y, "rev_sign_x": SNEXT_X,
                  "rev_sign_y": SNEXT_Y}  # fmt: skip
+
+
+def compensator_inputs(design) -> list[str]:
+    """The ``dax_inputs`` members the design's compensator declares, in order; a name
+    outside :data:`COMPENSATOR_INPUTS` is refused."""
+    pc = design.system.split(design.params_2d)[2]
+    code = design.system.compensator.exported_c(pc[0])
+    names = re.findall(r"\b(\w+)\s*;", re.sub(r"/\*.*?\*/", "", " ".join(code.inputs)))
+    for n in names:
+        if n not in COMPENSATOR_INPUTS:
+            raise DesignError(f"the compensator reads an input the export cannot give: {n!r}")
+    return names
 
 
 def c_inputs(design, signals: ControllerSignals) -> np.ndarray:
@@ -187,7 +214,8 @@ def c_inputs(design, signals: ControllerSignals) -> np.ndarray:
     the header's order (``docs/export.md``): the seven signals, then ``ahead_x[P]``,
     ``ahead_y[P]`` (the next ``P = PREVIEW`` references, held at the end) where the
     elements read ahead, then the signal members the elements declare
-    (:data:`SIGNAL_INPUTS`, e.g. the next commanded reversal per axis)."""
+    (:data:`SIGNAL_INPUTS`, e.g. the next commanded reversal per axis), then the
+    compensator's (:data:`COMPENSATOR_INPUTS`, e.g. the path's curvature)."""
     el = elements_c(design.system, design.params_2d)
     cols = [signals.stacked()]
     nk = signals.ref_x.size
@@ -201,4 +229,7 @@ def c_inputs(design, signals: ControllerSignals) -> np.ndarray:
         h = design.system.sample_time
         sig = reference_signals(np.arange(nk) * h, signals.ref_x, signals.ref_y, h)
         cols.append(sig[[SIGNAL_INPUTS[n] for n in extra]].T)
+    for name in compensator_inputs(design):
+        value = getattr(signals, name)
+        cols.append((np.zeros(nk) if value is None else np.asarray(value, float))[:, None])
     return np.ascontiguousarray(np.hstack(cols))

@@ -67,6 +67,9 @@ class Certificate:
         certificate of the +-10 V limit); NaN when not computed or not certified
     frozen_local : the compensator is nonlinear: ``frozen_*``, ``gain_margin`` and
         ``lmi_*`` are statements about its linearisation at the origin (local only)
+    scope : what the compensator's certificate terms leave out of its law as simulated
+        (``Compensator.certificate_scope``; "": nothing): the variable-gain CCC's
+        curvature terms
     """
 
     domain: str
@@ -98,6 +101,7 @@ class Certificate:
     saturation_eps: np.ndarray
     saturation_position: np.ndarray
     frozen_local: bool = False
+    scope: str = ""
 
     @property
     def certified(self) -> np.ndarray:
@@ -323,4 +327,5 @@ def certify(
         saturation_eps=sim.saturation_eps,
         saturation_position=sim.saturation_position,
         frozen_local=sim.local,
+        scope=system.compensator.certificate_scope,
     )
