@@ -10,11 +10,11 @@ passed through the drive's DAC, are the simulator's commands bit for bit.
 from __future__ import annotations
 
 import functools
-from dataclasses import replace
 import json
 import math
 import shutil
 import subprocess
+from dataclasses import replace
 from pathlib import Path
 
 import jsonschema

@@ -181,7 +181,11 @@ def _digest(stage: CompiledStage, elements: tuple = (), text: str = "") -> str:
     for f in loop_sources(stage, elements):
         h.update(str(f.relative_to(_PACKAGE) if f.is_relative_to(_PACKAGE) else f.name).encode())
         h.update(f.read_bytes())
-    own = (stage.init, stage.update) if stage.couple is None else (stage.init, stage.update, stage.couple)
+    own = (
+        (stage.init, stage.update)
+        if stage.couple is None
+        else (stage.init, stage.update, stage.couple)
+    )
     for fn in (*own, *(f for el in elements for f in (el.init, el.update))):
         py = getattr(fn, "py_func", fn)
         h.update(f"{py.__module__}.{py.__qualname__}".encode())
