@@ -172,3 +172,24 @@ def test_the_certificate_is_the_fixed_gain_ccc_s_and_says_what_it_leaves_out():
     assert "curvature" in a.scope and b.scope == ""
     assert isinstance(koren.system.compensator, PIDCompensator)
     assert a.to_dict()["scope"] == a.scope
+
+
+def test_tune_on_a_circle_and_the_comparison_know_the_kind(tmp_path):
+    from typer.testing import CliRunner
+
+    from dualaxis.cli.app import app
+    from dualaxis.tuning.comparison import COMPENSATOR_OF
+
+    assert COMPENSATOR_OF["variable-gain"] == "variable-gain"
+    out = tmp_path / "run"
+    args = [
+        "tune", "--test", "circle", "--radius", "10mm", "--feed", "2m/min", "--overrun", "45",
+        "--compensator", "variable-gain", "--evaluations", "16", "--popsize", "8",
+        "--seed", "1", "--out", str(out),
+    ]  # fmt: skip
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    d = da.load_design(out / "design.toml")
+    comp = d.system.compensator
+    assert isinstance(comp, VariableGainCompensator) and comp.max_correction == 0.1
+    assert np.all(np.isfinite(d.params[6:])) and np.all(d.params[6:] > 0)

@@ -56,6 +56,7 @@ def compare(
         typer.Option(
             "--tune",
             help="Methods to tune first, each with the same budget and seeds: none, koren, "
+            "variable-gain, "
             "neural, or a design file used as a template (repeat or comma-separate).",
             show_default=False,
         ),

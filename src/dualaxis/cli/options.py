@@ -159,9 +159,10 @@ AngleOpt = Annotated[
 CompensatorOpt = Annotated[
     str | None,
     typer.Option(
-        help="none | pid | neural (default: the design's, else neural). "
+        help="none | pid | neural | variable-gain (default: the design's, else neural). "
         "pid is the PD cross-coupling controller; integral action needs a design file "
-        "with ki and --certificate loop."
+        "with ki and --certificate loop. variable-gain: Koren & Lo's, gains on the path's "
+        "curvature."
     ),
 ]
 FormOpt = Annotated[

@@ -1,7 +1,8 @@
 """Several control methods on the same tests: :func:`compare` (``dualaxis compare``).
 
 A *method* is a design given as it is, or a loop structure tuned here (:func:`tune_method`:
-``none``, ``koren`` -- Koren's fixed-gain CCC, the ``pid`` compensator -- ``neural``, or a
+``none``, ``koren`` -- Koren's fixed-gain CCC, the ``pid`` compensator --
+``variable-gain`` -- Koren & Lo's, on the path's curvature -- ``neural``, or a
 design file used as a template) with the same budget and the same seeds as every other
 tuned method. Each design of each method then runs every test
 (:func:`measure`):
@@ -58,7 +59,13 @@ __all__ = [
 #: The tests a comparison may run (``gcode`` takes ``gcode:FILE``).
 TESTS = ("circle", "corner", "square", "diamond", "freeform", "gcode", "step")
 #: Built-in tunable methods and their compensator kind.
-COMPENSATOR_OF = {"none": "none", "koren": "pid", "pid": "pid", "neural": "neural"}
+COMPENSATOR_OF = {
+    "none": "none",
+    "koren": "pid",
+    "pid": "pid",
+    "neural": "neural",
+    "variable-gain": "variable-gain",  # Koren & Lo's CCC, gains on the path's curvature
+}
 #: The step of the ``step`` test: angle (deg) and duration (s); the amplitude is the
 #: platform's nominal step (1 mm on the realistic tables).
 STEP_ANGLE_DEG, STEP_DURATION = 15.0, 3.0
