@@ -201,7 +201,18 @@ class VariableGainCompensator(PIDCompensator):
         return out
 
     # ------------------------------------------------------------------ simulation
-    def reference_couple(self, state, params, eps, e_x, e_y, sin_t, cos_t, kappa):
+    def reference_couple(
+        self,
+        state: Any,
+        params: np.ndarray,
+        eps: np.ndarray,
+        e_x: np.ndarray,
+        e_y: np.ndarray,
+        sin_t: float,
+        cos_t: float,
+        kappa: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The PID on ``eps_hat`` (not on Eq. 1's ``eps``), distributed by ``C_x, C_y``."""
         gx, gy = variable_gains(e_x, e_y, sin_t, cos_t, kappa, self.max_correction)
         d = self.reference_step(state, params, gx * e_x - gy * e_y)
         return d, gx * d, -gy * d
