@@ -29,6 +29,7 @@ import numpy as np
 
 from dualaxis.axis_elements import element_rows
 from dualaxis.export.elements_c import elements_c
+from dualaxis.export.replay import COMPENSATOR_INPUTS, compensator_inputs
 
 __all__ = ["element_feedforward", "element_pins", "linuxcnc_files", "linuxcnc_pid_gains"]
 
@@ -268,9 +269,16 @@ def _comp(design: Any, title: str) -> str:
     for name, what in element_pins(el):
         pins += f'pin in float {name} "{what}";\n'
         same.append(name)
-    read = "".join(f"    const dax_real pin_{n} = {n};\n" for n in same)
-    undef = "".join(f"#undef {n}\n" for n in same)
+    scaled = []  # the compensator's inputs: pins in LinuxCNC's units, scaled to SI
+    for name in compensator_inputs(design):
+        unit, factor = COMPENSATOR_INPUTS[name]
+        pins += f'pin in float {name} "{name.replace("_", " ")}, {unit}";\n'
+        scaled.append((name, factor))
+    names = same + [n for n, _ in scaled]
+    read = "".join(f"    const dax_real pin_{n} = {n};\n" for n in names)
+    undef = "".join(f"#undef {n}\n" for n in names)
     fill = "".join(f"    in.{n} = pin_{n};\n" for n in same)
+    fill += "".join(f"    in.{n} = pin_{n} * {f!r};\n" for n, f in scaled)
     return (
         COMP_TEMPLATE.replace("PROVENANCE", title)
         .replace("@PINS@", pins)

@@ -28,9 +28,11 @@ from dualaxis.export.elements_c import elements_c
 
 __all__ = [
     "APPLIED_INPUTS",
+    "COMPENSATOR_INPUTS",
     "SIGNAL_INPUTS",
     "ControllerSignals",
     "c_inputs",
+    "compensator_inputs",
     "controller_signals",
     "replay_controller",
 ]
@@ -50,6 +52,8 @@ class ControllerSignals:
         V (after its DAC, range and slew limit: what a drive reads back), which a
         disturbance observer reads one sample later; ``None``: not recorded, the replay
         then runs the drives' DAC and slew limit on its own commands
+    curvature : (K,) the path's curvature at the reference, 1/m (read by a compensator
+        that declares it, :data:`COMPENSATOR_INPUTS`); ``None``: zeros
     """
 
     ref_x: np.ndarray
@@ -61,6 +65,7 @@ class ControllerSignals:
     theta: np.ndarray
     applied_x: np.ndarray | None = None
     applied_y: np.ndarray | None = None
+    curvature: np.ndarray | None = None
 
     def stacked(self) -> np.ndarray:
         """``(K, 7)`` columns ``ref_x, ref_y, pos_x, pos_y, sin_theta, cos_theta, theta``."""
@@ -98,6 +103,7 @@ def controller_signals(design, result) -> ControllerSignals:
         theta=np.asarray(ref.theta, float),
         applied_x=np.asarray(result.u_x[0], float),
         applied_y=np.asarray(result.u_y[0], float),
+        curvature=np.asarray(ref.curvature(), float),
     )
 
 
@@ -122,15 +128,20 @@ def replay_controller(design, signals: ControllerSignals, schedule=None) -> np.n
         raise DesignError("replay: the recorded signals contain a non-finite value")
     sched = None if schedule is None else schedule.gains_at(signals.theta)
     elements = _Elements(design, signals) if system.elements else None
+    kappa = np.zeros(columns.shape[0]) if signals.curvature is None else signals.curvature
     out = np.empty((columns.shape[0], 4))
     for k, (rx, ry, mx, my, s, co, _) in enumerate(columns):
         eps = line_contour_error(rx - mx, ry - my, s, co)
-        d = float(comp.reference_step(state, pc, np.array([eps]))[0])
+        dd, ddx, ddy = comp.reference_couple(
+            state, pc, np.array([eps]), np.array([rx - mx]), np.array([ry - my]), s, co,
+            float(kappa[k]),
+        )  # fmt: skip
+        d, dx, dy = float(dd[0]), float(ddx[0]), float(ddy[0])
         u = []
-        axes = [(0, rx, mx, s * d), (1, ry, my, -co * d)]
+        axes = [(0, rx, mx, dx), (1, ry, my, dy)]
         if elements is not None:  # set-points and added commands, as the simulators
             add_x, add_y, rp_x, rp_y = elements.step(k, rx, ry, mx, my)
-            axes = [(0, rp_x, mx, s * d + add_x), (1, rp_y, my, -co * d + add_y)]
+            axes = [(0, rp_x, mx, dx + add_x), (1, rp_y, my, dy + add_y)]
         for axis, r, y, ff in axes:
             settings, st = pids[axis]
             kp, ki, kd, b, c, tf, step, limit = settings
@@ -190,6 +201,10 @@ class _Elements:
             self.u[a] = np.full(1, applied(u[a], float(self.u[a][0]), dr.dac_step, low, high, step))
 
 
+#: ``dax_inputs`` members a compensator may read (``CCode.inputs``): the attribute of
+#: :class:`ControllerSignals` each carries, and its LinuxCNC pin's unit and factor to SI.
+COMPENSATOR_INPUTS = {"curvature": ("1/mm, positive turning left", 1e3)}
+
 #: ``dax_inputs`` members an element may read beyond the reference, and the row of the
 #: reference signals (:mod:`dualaxis.axis_elements.signals`) each carries.
 SIGNAL_INPUTS = {"rev_next_x": NEXT_X, "rev_next_y": NEXT_Y, "rev_sign_x": SNEXT_X,
@@ -211,6 +226,18 @@ def _applied_inputs(signals: ControllerSignals) -> np.ndarray | None:
     return np.vstack([np.zeros((1, 2)), cols[:-1]])
 
 
+def compensator_inputs(design) -> list[str]:
+    """The ``dax_inputs`` members the design's compensator declares, in order; a name
+    outside :data:`COMPENSATOR_INPUTS` is refused."""
+    pc = design.system.split(design.params_2d)[2]
+    code = design.system.compensator.exported_c(pc[0])
+    names = re.findall(r"\b(\w+)\s*;", re.sub(r"/\*.*?\*/", "", " ".join(code.inputs)))
+    for n in names:
+        if n not in COMPENSATOR_INPUTS:
+            raise DesignError(f"the compensator reads an input the export cannot give: {n!r}")
+    return names
+
+
 def c_inputs(design, signals: ControllerSignals) -> np.ndarray:
     """``(K, n)``: the exported C's ``dax_inputs`` of every sample, member by member in
     the header's order (``docs/export.md``): the seven signals, then ``ahead_x[P]``,
@@ -218,7 +245,8 @@ def c_inputs(design, signals: ControllerSignals) -> np.ndarray:
     elements read ahead, then the members the elements declare, in their order: the
     reference's (:data:`SIGNAL_INPUTS`, e.g. the next commanded reversal per axis) and
     the drives' applied commands of the previous sample (:data:`APPLIED_INPUTS`, read by
-    the disturbance observer; they must be recorded in ``signals``)."""
+    the disturbance observer; they must be recorded in ``signals``), then the
+    compensator's (:data:`COMPENSATOR_INPUTS`, e.g. the path's curvature)."""
     el = elements_c(design.system, design.params_2d)
     cols = [signals.stacked()]
     nk = signals.ref_x.size
@@ -242,4 +270,7 @@ def c_inputs(design, signals: ControllerSignals) -> np.ndarray:
             cols.append(applied_cols[:, APPLIED_INPUTS[n] : APPLIED_INPUTS[n] + 1])
         else:
             raise DesignError(f"replay: no recorded signal for the C input {n!r}")
+    for name in compensator_inputs(design):
+        value = getattr(signals, name)
+        cols.append((np.zeros(nk) if value is None else np.asarray(value, float))[:, None])
     return np.ascontiguousarray(np.hstack(cols))
