@@ -81,6 +81,9 @@ def dask_cluster():
         dashboard_address=":0",
         silence_logs=logging.ERROR,
         env=env,
+        # A task whose worker died is retried once, as on a LocalCluster the executor
+        # starts (ExecutorSpec.retries); dask's default, 3, costs two more worker deaths.
+        scheduler_kwargs={"allowed_failures": 1},
     )
     yield cluster
     cluster.close()

@@ -170,7 +170,8 @@ def test_dask_in_process_cluster_starts_and_closes(tmp_path):
     pytest.importorskip(
         "dask.distributed", reason="the dask extra is not installed: pip install 'dualaxis[dask]'"
     )
-    with open_executor(ExecutorSpec("dask", 2, processes=False)) as ex:
+    with open_executor(ExecutorSpec("dask", 2, processes=False, retries=2)) as ex:
         cluster = ex._cluster  # type: ignore[attr-defined]
         assert ex.map(abs, [-3, 2, -1]) == [3, 2, 1]
+        assert cluster.scheduler.allowed_failures == 2  # a dead worker's task: 2 reruns
     assert ex._cluster is None and cluster.status.name == "closed"  # type: ignore[attr-defined]

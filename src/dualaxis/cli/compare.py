@@ -11,13 +11,16 @@ import typer
 from dualaxis.cli.options import (
     AccelOpt,
     EvaluationsOpt,
+    ExecutorOpt,
     FeedOpt,
     JsonOpt,
     KvMaxOpt,
     OptimizerOpt,
     PopsizeOpt,
     RadiusOpt,
+    SchedulerOpt,
     SizeOpt,
+    executor_spec,
     output_dir,
 )
 from dualaxis.cli.output import console, err_console, fail, literal, progress_bar
@@ -93,28 +96,32 @@ def compare(
     accel: AccelOpt = "0.5m/s^2",
     size: SizeOpt = None,
     kv_max: KvMaxOpt = None,
+    executor: ExecutorOpt = "local",
+    workers: Annotated[
+        int,
+        typer.Option(help="Worker processes: a task is one seed's tune, or a design on a test."),
+    ] = 1,
+    scheduler: SchedulerOpt = None,
     out: Annotated[str, typer.Option(help="Output directory of the report.")] = "runs/compare",
     json_out: JsonOpt = False,
 ) -> None:
     """Compare designs and tuned methods on the same tests, nominal and at p90 over the
     uncertainty set: max and RMS contour error, G, reversal spike, corner error, peak
     command, time saturated, tuning time; ranks them and says what the network buys.
-    Writes report.md, a self-contained report.html, results.csv and compare.png."""
+    Writes report.md, a self-contained report.html, results.csv and compare.png.
+    The tunes and the measurements run on --executor (same results for any executor)."""
     from dualaxis.cli.contour import _names
     from dualaxis.core.atomic import check_output_dir
+    from dualaxis.core.executor import open_executor
     from dualaxis.core.units import quantity
     from dualaxis.io.compare_report import report_lines, write_compare_report
     from dualaxis.io.design import load_design
     from dualaxis.machine.design import Design
     from dualaxis.machine.platforms import get_platform
-    from dualaxis.tuning.comparison import (
-        Method,
-        check_common,
-        parse_tests,
-        tune_method,
-    )
+    from dualaxis.tuning.comparison import Method, check_common, parse_tests
     from dualaxis.tuning.comparison import compare as run_compare
     from dualaxis.tuning.comparison_summary import network_verdict, ranking
+    from dualaxis.tuning.comparison_tuning import tune_methods
     from dualaxis.tuning.request import ContourRequest, Search
 
     try:
@@ -126,6 +133,7 @@ def compare(
         if seed < 0:
             raise DesignError(f"--seed must be a non-negative integer, got {seed}")
         budget = Search(optimizer=optimizer, evaluations=evaluations, popsize=popsize)
+        spec = executor_spec(executor, workers, scheduler)
         loaded = [load_design(p) for p in designs or []]
         if platform is None:
             platform = loaded[0].platform if loaded and loaded[0].platform else "paper-xy"
@@ -174,31 +182,31 @@ def compare(
         if len(set(names)) != len(names):
             raise DesignError(f"two methods share a name: {', '.join(names)}")
         check_common(methods)  # the given designs are comparable, before any tuning
-        with progress_bar("compare", "{task.description}", transient=True) as bar:
+        with (
+            open_executor(spec) as ex,
+            progress_bar("compare", "{task.description}", transient=True) as bar,
+        ):
             total = len(methods_asked) * len(seed_list)
-            task = bar.add_task("tuning", total=max(total, 1))
+            task = bar.add_task(f"tuning ({evaluations} evaluations a seed)", total=max(total, 1))
 
             def on_seed(name: str, s: int) -> None:
-                bar.update(task, description=f"tuning {name}, seed {s} ({evaluations} evaluations)")
+                bar.update(task, description=f"tuned {name}, seed {s}")
+                bar.advance(task)
 
-            for name, template in to_tune:
-                methods.append(
-                    tune_method(
-                        name,
-                        template,
-                        seed_list,
-                        budget=budget,
-                        contour=contour,
-                        platform=platform,
-                        on_seed=on_seed,
-                    )
-                )
-                bar.advance(task, len(seed_list))
+            methods += tune_methods(
+                to_tune,
+                seed_list,
+                budget=budget,
+                contour=contour,
+                platform=platform,
+                on_seed=on_seed,
+                executor=ex,
+            )
             n_designs = sum(len(m.designs) for m in methods)
             task2 = bar.add_task("measuring", total=n_designs * len(test_cases))
 
             def step_done(text: str) -> None:
-                bar.update(task2, description=f"measuring {text}")
+                bar.update(task2, description=f"measured {text}")
                 bar.advance(task2)
 
             result = run_compare(
@@ -214,6 +222,7 @@ def compare(
                     "kv_max_1_per_s": contour.kv() if methods_asked else None,
                 },
                 progress=step_done,
+                executor=ex,
             )
         files = write_compare_report(out_path, result)
     except DesignError as exc:

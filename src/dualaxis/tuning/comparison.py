@@ -16,15 +16,17 @@ tuned method. Each design of each method then runs every test
   the 90th percentile of the peak nearest-point contour error (a step: of the Eq. 1
   contour error). A sample whose linear loop is unstable counts as ``inf``.
 
-The ranking and the words on what the network buys are :mod:`.comparison_summary`'s.
+The tunes (:func:`~dualaxis.tuning.comparison_tuning.tune_method`) are
+:mod:`.comparison_tuning`'s; the ranking and the words on what the network buys are
+:mod:`.comparison_summary`'s.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -33,12 +35,13 @@ import numpy as np
 from dualaxis.contour_tests.plans import Plan, effort_summary, plan_test, run_plan
 from dualaxis.contour_tests.run import test_conditions
 from dualaxis.core.errors import DesignError
+from dualaxis.core.executor import Executor, open_executor
 from dualaxis.machine.design import Design
 from dualaxis.references.scenarios import StepScenario
 from dualaxis.simulation import simulate
 from dualaxis.simulation.metrics import drive_effort, response_metrics
 from dualaxis.tuning.machine_batches import metrics_per_machine
-from dualaxis.tuning.request import DEFAULT_PLATFORM, TuneRequest
+from dualaxis.tuning.multiseed import map_runs
 from dualaxis.tuning.robust import loop_stable, percentile
 
 __all__ = [
@@ -51,8 +54,8 @@ __all__ = [
     "check_common",
     "compare",
     "measure",
+    "measure_run",
     "parse_tests",
-    "tune_method",
 ]
 
 #: The tests a comparison may run (``gcode`` takes ``gcode:FILE``).
@@ -156,49 +159,6 @@ class Method:
     @property
     def tuned(self) -> bool:
         return self.seeds[0] is not None
-
-
-def tune_method(
-    name: str,
-    template: Design | None,
-    seeds: list[int],
-    *,
-    budget: Any,
-    contour: Any,
-    platform: str = "paper-xy",
-    on_seed: Callable[[str, int], None] | None = None,
-) -> Method:
-    """Tune method ``name`` once per seed with the same ``budget`` (a
-    :class:`~dualaxis.tuning.search.Search` whose seed is replaced by each of ``seeds``)
-    on the ``contour`` tests (a :class:`~dualaxis.tuning.request.ContourRequest`; no
-    tests: the step). ``template`` is a design file tuned as it is (its compensator and
-    loop elements); else ``name`` is a key of :data:`COMPENSATOR_OF` on ``platform``."""
-    if template is None and name not in COMPENSATOR_OF:
-        raise DesignError(
-            f"--tune {name!r}: not a method ({', '.join(COMPENSATOR_OF)}) nor a design file"
-        )
-    designs, times = [], []
-    for s in seeds:
-        if on_seed is not None:
-            on_seed(name, s)
-        req = TuneRequest(
-            design=template,
-            platform=platform if template is None else DEFAULT_PLATFORM,
-            compensator=None if template is not None else COMPENSATOR_OF[name],
-            contour=contour,
-            search=replace(budget, seed=int(s)),
-        )
-        problem = req.problem()
-        # Warm-up: the kernel's one-time compilation is not the method's tuning time.
-        with np.errstate(all="ignore"):
-            mid = problem.bounds.to_external(np.full((1, problem.bounds.dim), 0.5))
-            problem(np.clip(mid, problem.bounds.lower, problem.bounds.upper))
-        t0 = time.perf_counter()
-        run = req.run().tuned
-        times.append(time.perf_counter() - t0)
-        designs.append(run.design)
-    source = "tuned from " + ("the template" if template is not None else f"{platform}")
-    return Method(name, tuple(designs), tuple(seeds), tuple(times), source)
 
 
 def _circle_rms(result: Any) -> float:
@@ -354,10 +314,13 @@ def compare(
     seed: int = 0,
     conditions: dict | None = None,
     progress: Callable[[str], None] | None = None,
+    executor: Executor | None = None,
 ) -> Comparison:
     """Run every design of every method on every test (:func:`measure`), the set's
     ``samples`` machines drawn from ``seed`` for all of them; ``conditions`` (the budget,
-    seeds, ...) are added to the shared ones; ``progress`` is told each step."""
+    seeds, ...) are added to the shared ones; ``progress`` is told each step as it
+    finishes. Each (design, test) is one task of ``executor`` (default: this process);
+    the rows are in method, seed, test order and the same bits for any executor."""
     if not methods:
         raise DesignError("compare needs at least one design or --tune method")
     if not tests:
@@ -381,14 +344,27 @@ def compare(
         else:
             assert t.step is not None
             common["test_step"] = t.step.as_dict()
-    rows = []
+    keys, jobs = [], []
     for m in methods:
         for design, s, tt in zip(m.designs, m.seeds, m.tuning_time, strict=True):
             for t in tests:
-                if progress is not None:
-                    progress(f"{m.name}" + ("" if s is None else f" seed {s}") + f": {t.label}")
-                row = measure(design, t, samples, seed)
-                rows.append(
-                    {"method": m.name, "seed": s, "test": t.label, "tuning_time_s": tt, **row}
-                )
-    return Comparison(tuple(methods), tuple(tests), tuple(rows), common)
+                keys.append({"method": m.name, "seed": s, "test": t.label, "tuning_time_s": tt})
+                jobs.append((design, t, samples, seed))
+
+    def finished(i: int, _: Any) -> None:
+        if progress is not None:
+            k = keys[i]
+            s = k["seed"]
+            progress(f"{k['method']}" + ("" if s is None else f" seed {s}") + f": {k['test']}")
+
+    with contextlib.ExitStack() as stack:
+        ex = executor or stack.enter_context(open_executor())
+        measured = map_runs(ex, measure_run, jobs, finished)
+    rows = tuple({**k, **row} for k, row in zip(keys, measured, strict=True))
+    return Comparison(tuple(methods), tuple(tests), rows, common)
+
+
+def measure_run(job: tuple[Design, TestCase, int, int]) -> dict[str, float]:
+    """One (design, test) of :func:`compare`, a task: :func:`measure` of
+    ``(design, test, samples, seed)``."""
+    return measure(*job)

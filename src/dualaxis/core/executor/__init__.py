@@ -17,8 +17,9 @@ order, whatever order they finish in:
 
 Why here, in ``core``: an executor knows nothing of machines or tuners -- it runs a
 picklable function over picklable items -- and every layer above it (tuning's schedule
-and Monte Carlo, the CLI's ``compare``, ``benchmarks/``) uses it. The kernel's threads
-per worker reach the worker processes as environment variables (``DUALAXIS_THREADS``,
+and Monte Carlo, ``compare``'s tunes and measurements and multi-seed runs through
+:mod:`dualaxis.tuning.multiseed`, ``benchmarks/``) uses it. The kernel's threads per
+worker reach the worker processes as environment variables (``DUALAXIS_THREADS``,
 ``NUMBA_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``, read when the kernel is first used), so
 that ``workers x threads <= cores`` without importing the simulation layer.
 
@@ -29,8 +30,9 @@ Guarantees (``tests/core/test_executor.py``):
   for any executor and worker count;
 * a worker that dies mid-map is retried: ``local`` restarts its pool and resubmits the
   unfinished items (up to ``retries`` times), dask reschedules the task on another
-  worker (its ``allowed-failures``); past that the map raises ``DesignError`` naming the
-  item;
+  worker (a started cluster ``retries`` times, a joined one its scheduler's
+  ``allowed-failures``); past that the map raises one ``DesignError`` line naming the
+  item (``tests/cli/test_compare_executor.py`` kills real dask workers);
 * an exception while waiting -- Ctrl-C (``KeyboardInterrupt``), an error from a task or
   from ``on_result`` -- stops the tasks still queued or running (``local`` terminates
   its workers; dask cancels the futures and closes a cluster it started) and

@@ -56,7 +56,12 @@ class DaskExecutor(Executor):
                         threads_per_worker=1,
                         processes=spec.processes,
                         dashboard_address=":0",  # any free port: never a running cluster's
-                        silence_logs=logging.ERROR,
+                        # Failures reach the caller as exceptions (one DesignError
+                        # line); the scheduler's own ERROR log of them would be a second.
+                        silence_logs=logging.CRITICAL,
+                        # A task whose worker died is rerun ``retries`` times, as on
+                        # ``local``; then KilledWorker (a joined cluster: its own setting).
+                        scheduler_kwargs={"allowed_failures": spec.retries},
                         **env,
                     )
                 self.client = Client(self._cluster)
@@ -87,10 +92,7 @@ class DaskExecutor(Executor):
                     done[i] = fut.result()
                 except Exception as exc:
                     if type(exc).__name__ == "KilledWorker":
-                        raise DesignError(
-                            f"dask workers died running item {i} of {len(items)} (retried "
-                            f"on other workers until dask gave up): {exc}"
-                        ) from None
+                        raise DesignError(_killed_message(exc, i, len(items))) from None
                     raise
                 if on_result is not None:
                     on_result(i, done[i])
@@ -110,3 +112,15 @@ class DaskExecutor(Executor):
             with contextlib.suppress(Exception):
                 self._cluster.close()
             self._cluster = None
+
+
+def _killed_message(exc: Exception, i: int, n: int) -> str:
+    """One line for dask's ``KilledWorker``: which item, how often it was retried, where."""
+    retries = getattr(exc, "allowed_failures", None)
+    last = getattr(getattr(exc, "last_worker", None), "address", None)
+    again = f"each of its {retries} retries" if isinstance(retries, int) else "its retries"
+    where = f", the last on {last}" if last else ""
+    return (
+        f"a dask worker died running item {i} of {n}, and so did {again}{where}: "
+        "see the workers' logs (memory, a crash in compiled code)"
+    )

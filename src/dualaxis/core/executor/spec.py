@@ -62,7 +62,9 @@ class ExecutorSpec:
         ``workers x threads <= cores``
     processes : a started ``LocalCluster`` runs its workers as processes (``False``:
         threads of this process, for cheap tests)
-    retries : how often ``local`` restarts a pool whose worker died
+    retries : how often a task whose worker died is run again: ``local`` restarts its
+        pool, a started ``LocalCluster`` reschedules it (dask's ``allowed-failures``; a
+        joined cluster keeps its scheduler's own setting)
     """
 
     kind: str = "local"
