@@ -25,7 +25,10 @@ Optimisers (each run is one :func:`dualaxis.tuning.tune` call):
 
 Run ``python benchmarks/bench_optimizers.py`` (about 4 min on 2 cores), ``--quick`` for a
 smoke run, ``--json`` for the raw numbers (histories included) on stdout; the table then
-goes to stderr. Progress always goes to stderr.
+goes to stderr. Progress always goes to stderr. ``--executor local|dask --workers N``
+runs each (optimiser, seed) as one task (:func:`dualaxis.tuning.multiseed.run_seeds`):
+the same designs and fitness values, but the runs then share the cores, so their wall
+times (and seconds to a target) are not those of runs one after the other.
 """
 
 from __future__ import annotations
@@ -41,8 +44,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from dualaxis.core.errors import DesignError
+from dualaxis.core.executor import EXECUTORS, ExecutorSpec
 from dualaxis.core.jsonio import dumps
 from dualaxis.tuning import TuneResult, TuningProblem, package_versions, tune
+from dualaxis.tuning.multiseed import run_seeds
 
 #: Configuration name -> (compensator, warm start from the tuned ``none`` design).
 CONFIGS: dict[str, tuple[str, bool]] = {
@@ -407,37 +412,54 @@ def format_table(summary: dict, budget: Budget, seeds: Sequence[int]) -> str:
     return "\n".join(lines)
 
 
+def run_group(job: tuple[str, int, Budget, int | None]) -> list[dict]:
+    """One optimiser and seed, ``(optimizer, seed, budget, popsize)``: every configuration
+    in turn, ``neural-warm`` from this group's tuned ``none`` design (a task of
+    :func:`~dualaxis.tuning.multiseed.run_seeds`)."""
+    opt, seed, budget, popsize = job
+    runs: list[dict] = []
+    baseline = None  # the tuned `none` design of this optimiser and seed
+    for config, (_, warm) in CONFIGS.items():
+        ws = None
+        if warm:
+            ws = None if baseline is None else np.asarray(baseline["params"][:6])
+            if ws is None:  # no baseline design: the warm run cannot start
+                continue
+        rec, _ = run_one(config, opt, seed, budget, ws, popsize)
+        runs.append(rec)
+        if config == "none" and rec["ok"]:
+            baseline = rec
+    return runs
+
+
 def run_benchmark(
     seeds: Sequence[int],
     budget: Budget,
     popsize: int | None = None,
     optimizers: Sequence[str] = OPTIMIZERS,
     progress=None,
+    executor: ExecutorSpec | None = None,
 ) -> dict:
-    """Every configuration x optimiser x seed; returns runs, summary and settings."""
-    runs: list[dict] = []
+    """Every configuration x optimiser x seed; returns runs, summary and settings. Each
+    (optimiser, seed) is one task of ``executor`` (default: this process, one after the
+    other); the runs come back in optimiser, seed, configuration order whatever it is."""
     total = len(CONFIGS) * len(optimizers) * len(seeds)
     t0 = time.perf_counter()
-    for opt in optimizers:
-        for seed in seeds:
-            baseline = None  # the tuned `none` design of this optimiser and seed
-            for config, (_, warm) in CONFIGS.items():
-                ws = None
-                if warm:
-                    ws = None if baseline is None else np.asarray(baseline["params"][:6])
-                    if ws is None:  # no baseline design: the warm run cannot start
-                        continue
-                rec, _ = run_one(config, opt, seed, budget, ws, popsize)
-                runs.append(rec)
-                if config == "none" and rec["ok"]:
-                    baseline = rec
-                if progress:
-                    fit = "failed" if not rec["ok"] else f"O_bar={rec['fitness']:.6g}"
-                    progress(
-                        f"[{len(runs):>2}/{total}] {config:<12} {opt:<14} seed {seed}: {fit}, "
-                        f"{rec['evaluations']:,} evaluations, {rec['wall_time']:.1f} s "
-                        f"(total {time.perf_counter() - t0:.0f} s)"
-                    )
+    jobs = [(opt, seed, budget, popsize) for opt in optimizers for seed in seeds]
+    finished = [0]
+
+    def report(_: int, group: list[dict]) -> None:
+        for rec in group:
+            finished[0] += 1
+            if progress:
+                fit = "failed" if not rec["ok"] else f"O_bar={rec['fitness']:.6g}"
+                progress(
+                    f"[{finished[0]:>2}/{total}] {rec['config']:<12} {rec['optimizer']:<14} "
+                    f"seed {rec['seed']}: {fit}, {rec['evaluations']:,} evaluations, "
+                    f"{rec['wall_time']:.1f} s (total {time.perf_counter() - t0:.0f} s)"
+                )
+
+    runs = [rec for group in run_seeds(run_group, jobs, executor, report) for rec in group]
     return {
         "problem": {
             "angle_deg": ANGLE_DEG,
@@ -469,6 +491,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--json", action="store_true", help="raw numbers as JSON on stdout")
     ap.add_argument("--popsize", type=int, default=None, help="CMA-ES population (pycma's default)")
+    ap.add_argument("--executor", choices=EXECUTORS, default="local", help="local | dask")
+    ap.add_argument("--workers", type=int, default=1, help="worker processes (1: this one)")
+    ap.add_argument("--scheduler", default=None, help="--executor dask: join this scheduler")
     args = ap.parse_args(argv)
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
@@ -480,7 +505,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     def progress(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
 
-    result = run_benchmark(seeds, budget, args.popsize, progress=progress)
+    try:
+        spec = ExecutorSpec(args.executor, args.workers, args.scheduler)
+    except DesignError as exc:
+        ap.error(str(exc))
+    result = run_benchmark(seeds, budget, args.popsize, progress=progress, executor=spec)
+    result["executor"] = {"kind": spec.kind, "workers": spec.workers}
     table = format_table(result["summary"], budget, seeds)
     table += f"total wall time {result['wall_time']:.0f} s"
     if args.json:

@@ -11,6 +11,11 @@ with the budget split over four weight vectors (``cmaes-ws4``).
 
     python benchmarks/bench_pareto.py [--compensator none] [--pop 24] [--generations 12]
         [--objectives contour,settling,peak_command] [--seeds 1,2,3] [--network]
+        [--executor local|dask] [--workers N]
+
+Each seed's run (and, with ``--network``, each compensator's) is one task of the executor
+(:func:`dualaxis.tuning.multiseed.run_seeds`): the same fronts on any executor; the wall
+times of runs that share the cores are not those of runs one after the other.
 """
 
 from __future__ import annotations
@@ -22,7 +27,10 @@ import time
 import cma
 import numpy as np
 
+from dualaxis.core.errors import DesignError
+from dualaxis.core.executor import EXECUTORS, ExecutorSpec
 from dualaxis.machine.uncertainty import preset_uncertainty
+from dualaxis.tuning.multiseed import run_seeds
 from dualaxis.tuning.pareto import (
     ParetoObjectives,
     hypervolume,
@@ -133,21 +141,29 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=8)
     ap.add_argument("--seeds", default="1", help="comma-separated; one run per seed")
     ap.add_argument("--network", action="store_true", help="fronts of none and neural")
+    ap.add_argument("--executor", choices=EXECUTORS, default="local", help="local | dask")
+    ap.add_argument("--workers", type=int, default=1, help="worker processes (1: this one)")
+    ap.add_argument("--scheduler", default=None, help="--executor dask: join this scheduler")
     a = ap.parse_args()
+    try:
+        spec = ExecutorSpec(a.executor, a.workers, a.scheduler)
+    except DesignError as exc:
+        ap.error(str(exc))
     objectives = tuple(a.objectives.split(","))
-    k = len(objectives)
     ref = np.array([REF[o] for o in objectives])
     print(f"platform paper-xy, circle R 50 mm at 2 m/min, 1 kHz; objectives {objectives}")
     print(f"reference point {dict(zip(objectives, ref, strict=True))}; constraint: certificate")
     print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    print(f"executor {spec.kind}, {spec.workers} worker(s): one task per run (seed)")
     seeds = [int(s) for s in a.seeds.split(",")]
+    # Each seed's run is one task; its lines print in seed order as the tasks finish.
     if a.network:
-        for comp in ("none", "neural"):
-            for seed in seeds:
-                network_front(comp, objectives, a, seed, ref)
-        return
-    for seed in seeds:
-        hv_curves(a, objectives, seed, ref, k)
+        jobs = [(comp, objectives, a, seed, ref) for comp in ("none", "neural") for seed in seeds]
+        texts = run_seeds(network_front, jobs, spec)
+    else:
+        texts = run_seeds(hv_curves, [(a, objectives, seed, ref) for seed in seeds], spec)
+    for text in texts:
+        print(text)
 
 
 def _point(objectives, row) -> str:
@@ -158,25 +174,33 @@ def _point(objectives, row) -> str:
     )
 
 
-def network_front(comp, objectives, a, seed, ref) -> None:
+def network_front(job) -> str:
+    """One compensator's front of one seed, ``(comp, objectives, args, seed, ref)``: the
+    lines to print."""
+    comp, objectives, a, seed, ref = job
     arch, wall = run_nsga2(comp, objectives, a.samples, a.pop, a.generations, seed)
     n = sum(f.shape[0] for f in arch.f)
     fr = arch.front()
     fr = fr[np.argsort(fr[:, 0])]
     hv = arch.curve(ref, [n])[0]
-    print(f"\n{comp}, seed {seed}: {n} evaluations, {wall:.1f} s; HV {hv:.4f}; {len(fr)} points")
-    print("  lowest contour: " + _point(objectives, fr[0]))
+    lines = [f"\n{comp}, seed {seed}: {n} evaluations, {wall:.1f} s; HV {hv:.4f}; {len(fr)} points"]
+    lines.append("  lowest contour: " + _point(objectives, fr[0]))
     if "peak_command" in objectives:
         col = objectives.index("peak_command")
         for limit in (6.5, 7.0):
             ok = fr[fr[:, col] <= limit]
             if ok.size:
-                print(
+                lines.append(
                     f"  lowest contour with peak command <= {limit} V: " + _point(objectives, ok[0])
                 )
+    return "\n".join(lines)
 
 
-def hv_curves(a, objectives, seed, ref, k) -> None:
+def hv_curves(job) -> str:
+    """The hypervolume curves of one seed, ``(args, objectives, seed, ref)``: NSGA-II and
+    the two weighted-sum CMA-ES runs of its budget, as the table's lines."""
+    a, objectives, seed, ref = job
+    k = len(objectives)
     arch, wall = run_nsga2(a.compensator, objectives, a.samples, a.pop, a.generations, seed)
     budget = sum(f.shape[0] for f in arch.f)
     pts = np.linspace(budget / 6, budget, 6).astype(int)
@@ -186,11 +210,12 @@ def hv_curves(a, objectives, seed, ref, k) -> None:
     for name, ws in (("cmaes-ws1", eq), ("cmaes-ws4", simplex)):
         arch_c, wall_c = run_cmaes(a.compensator, objectives, a.samples, budget, ws, seed, a.pop)
         rows[name] = (arch_c.curve(ref, pts), wall_c)
-    print(f"\ncompensator {a.compensator}; budget {budget} evaluations; seed {seed}")
-    print("| run | " + " | ".join(f"HV @{n}" for n in pts) + " | wall s |")
-    print("|---|" + "---|" * (len(pts) + 1))
+    lines = [f"\ncompensator {a.compensator}; budget {budget} evaluations; seed {seed}"]
+    lines.append("| run | " + " | ".join(f"HV @{n}" for n in pts) + " | wall s |")
+    lines.append("|---|" + "---|" * (len(pts) + 1))
     for name, (curve, w) in rows.items():
-        print(f"| {name} | " + " | ".join(f"{v:.4f}" for v in curve) + f" | {w:.1f} |")
+        lines.append(f"| {name} | " + " | ".join(f"{v:.4f}" for v in curve) + f" | {w:.1f} |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -5,8 +5,7 @@ A *run* is one call ``fn(item)``: a whole tune of one seed, one design measured 
 test. Runs are large tasks (seconds to minutes each), so one task is one run, never one
 candidate. Each task first sets the kernel's threads of the process it runs in to the
 executor's :meth:`~dualaxis.core.executor.ExecutorSpec.task_threads` (``workers x
-threads <= cores``; a joined cluster's workers too, whose environment this process does
-not set), then calls ``fn``.
+threads <= cores``; a joined cluster's workers keep their own), then calls ``fn``.
 
 The results are ``[fn(x) for x in items]`` in item order: a run's result depends on its
 item only (its seed is in the item, never taken from the worker), so the same items

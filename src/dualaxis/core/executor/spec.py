@@ -104,9 +104,11 @@ class ExecutorSpec:
         return max(1, cpus // self.workers)
 
     def task_threads(self) -> int | None:
-        """The kernel threads a task should set, or ``None`` where the tasks run in this
-        process with its own setting (``local`` with one worker)."""
-        if self.kind == "local" and self.workers == 1:
+        """The kernel threads a task should set, or ``None`` where the tasks keep the
+        setting of the process they run in: this one (``local`` with one worker), or a
+        joined cluster's workers (started with their own ``DUALAXIS_THREADS``; this
+        process does not know their cores) -- unless ``threads`` is given."""
+        if (self.kind == "local" and self.workers == 1) or self.scheduler is not None:
             return self.threads
         return self.worker_threads()
 
