@@ -83,6 +83,7 @@ from .tuning.evaluation import evaluate as evaluate
 from .tuning.fitness import Fitness as Fitness
 from .tuning.fitness import Specification as Specification
 from .tuning.montecarlo import robustness_study as robustness_study
+from .tuning.multiseed import run_seeds as run_seeds
 from .tuning.outer_loop import robust_outer_loop as robust_outer_loop
 from .tuning.pareto_request import ParetoRequest as ParetoRequest
 from .tuning.pipeline import BaselineComparison as BaselineComparison
