@@ -83,6 +83,9 @@ def test_an_interrupted_report_leaves_nothing(tmp_path, monkeypatch):
         ((STIFF, "--samples", "-1"), "--samples"),
         ((STIFF, ROOT / "examples" / "paper-15deg.toml"), "same platform"),
         ((STIFF, "--tune-on", "corner"), "--tune-on"),
+        ((STIFF, "--workers", "0"), "--workers must be an integer from 1"),
+        ((STIFF, "--executor", "spark"), "--executor 'spark' is not one of local, dask"),
+        ((STIFF, "--scheduler", "tcp://127.0.0.1:1"), "use it with --executor dask"),
     ],
 )
 def test_bad_input_one_line(args, words, tmp_path):

@@ -220,6 +220,10 @@ def compare(
                     "tuning_seeds": seed_list if methods_asked else None,
                     "tuned_on": target if methods_asked else None,
                     "kv_max_1_per_s": contour.kv() if methods_asked else None,
+                    # The tuning times are wall times of tasks on these workers.
+                    "tuned_on_executor": (
+                        f"{spec.kind}, {spec.workers} worker(s)" if methods_asked else None
+                    ),
                 },
                 progress=step_done,
                 executor=ex,
