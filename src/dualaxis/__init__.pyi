@@ -15,6 +15,7 @@ from .compensators import Compensator as Compensator
 from .compensators import NeuralCompensator as NeuralCompensator
 from .compensators import NoCompensator as NoCompensator
 from .compensators import PIDCompensator as PIDCompensator
+from .compensators import VariableGainCompensator as VariableGainCompensator
 from .compensators import make_compensator as make_compensator
 from .compensators import register as register
 from .contour_tests.run import (

@@ -9,7 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dualaxis.compensators import NeuralCompensator, NoCompensator, PIDCompensator
+from dualaxis.compensators import (
+    NeuralCompensator,
+    NoCompensator,
+    PIDCompensator,
+    VariableGainCompensator,
+)
 from dualaxis.simulation.kernel.build import dependencies, loop_sources
 
 PACKAGE = Path(__file__).resolve().parents[2] / "src" / "dualaxis"
@@ -107,6 +112,7 @@ CALLED = [
         (NoCompensator(), []),
         (PIDCompensator(), ["compensators/pid.py"]),
         (NeuralCompensator(), ["compensators/neural.py", "compensators/fast_tanh.py"]),
+        (VariableGainCompensator(), ["compensators/variable_gain.py"]),  # its couple
     ],
 )
 def test_loop_sources_cover_the_stages_laws_and_the_compensator(comp, own):

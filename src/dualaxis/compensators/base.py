@@ -13,7 +13,11 @@ are not tuned, e.g. a filter or the hidden-layer size) and declares, in its own 
   functions that the kernel generator (:mod:`dualaxis.simulation.kernel.build`) splices
   into the compiled loop, plus the settings they read;
 * what the certificate needs: :meth:`gain_bound`, :meth:`linear_map`, :meth:`eps_gain` and
-  :meth:`loop_gain` (see :mod:`dualaxis.stability.certificate`).
+  :meth:`loop_gain` (see :mod:`dualaxis.stability.certificate`), and in
+  :attr:`certificate_scope` what they leave out of the law;
+* optionally its own coupling (:meth:`reference_couple`, ``CompiledStage.couple``,
+  ``CCode.coupling``): a compensator that reads the axis errors and the path's curvature
+  and sets its gains on the axes itself (:mod:`.variable_gain`); by default Eq. 3.
 
 Register a subclass with :func:`dualaxis.compensators.register` to make its ``kind``
 usable in design files, the CLI and the tuner. ``docs/extending.md`` walks through a
