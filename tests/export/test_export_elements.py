@@ -270,15 +270,21 @@ def test_an_element_without_c_is_refused_by_name(tmp_path, monkeypatch):
 
 
 @pytest.mark.skipif(CC is None, reason="no C compiler (cc) on this machine")
-@pytest.mark.parametrize("elements", [True, False], ids=["all-elements", "no-element"])
-def test_the_linuxcnc_component_compiles_and_runs_the_controller(tmp_path, elements):
+@pytest.mark.parametrize("variant", ["all-elements", "no-element", "variable-gain"])
+def test_the_linuxcnc_component_compiles_and_runs_the_controller(tmp_path, variant):
     """The ``.comp``'s C, laid out as halcompile lays it out (``halcompile_stub``), with
     warnings as errors, driven pin by pin with a run's signals in HAL units (mm): its
-    outputs are the reference's commands (within the mm round trip's rounding)."""
+    outputs are the reference's commands (within the mm round trip's rounding). The
+    variable-gain CCC adds its curvature pin (1/mm) to every element's pins."""
     design, _, sig, ref = _case("all-koren")
-    if not elements:
+    if variant == "no-element":
         nc = 6 + design.system.compensator.n_params
         design = replace(design, system=design.system.with_elements(()), params=design.params[:nc])
+        ref = replay_controller(design, sig)
+    if variant == "variable-gain":
+        design = _design(CASES["all-koren"], {**KOREN, "kind": "variable-gain"})
+        res = da.simulate(design.system, design.params_2d, design.scenario, engine="numpy")
+        sig = controller_signals(design, res)
         ref = replay_controller(design, sig)
     files = export_files(design, "linuxcnc")
     for name in ("dax.h", "dax.c", "dualaxis_xy.comp"):
@@ -287,6 +293,8 @@ def test_the_linuxcnc_component_compiles_and_runs_the_controller(tmp_path, eleme
     cols = ["ref_x", "ref_y", "pos_x", "pos_y", "sin_theta", "cos_theta", "theta"]
     cols += [f"ahead_{a}[{j}]" for a in "xy" for j in range(el.preview)]
     cols += [name for name, _ in element_pins(el)]
+    if variant == "variable-gain":
+        cols.append("curvature")
     inputs = c_inputs(design, sig)
     assert inputs.shape[1] == len(cols)
     hal = {"x_cmd": "ref_x", "y_cmd": "ref_y", "x_fb": "pos_x", "y_fb": "pos_y"}
@@ -304,6 +312,7 @@ def test_the_linuxcnc_component_compiles_and_runs_the_controller(tmp_path, eleme
             if d == "in":
                 col = f"ahead_{name[0]}[{j}]" if n else hal.get(name, name)
                 scale = " * 1e3" if col in hal.values() or n else ""
+                scale = " * 1e-3" if col == "curvature" else scale  # 1/m to 1/mm
                 feed.append(f"        f[{nf}] = row[{cols.index(col)}]{scale};")
                 used.add(col)
             nf += 1
