@@ -1,11 +1,11 @@
 """What the structural mode changes in tuned gains and errors (issue 23, item 2).
 
-Tunes the PID of both axes (no compensator) on ``paper-xy`` (rigid) and ``paper-xy-flex``
-(the same table with a 160 Hz, zeta 0.05 first mode per axis), seeded, with the same
+Tunes the PID of both axes (no compensator) on ``paper-xy-rigid`` and ``paper-xy`` (the
+same table with its 160 Hz, zeta 0.05 first mode per axis), seeded, with the same
 budget: once on the 1 mm step at 15 deg and once on the R = 50 mm circle at 2 m/min
-without ``--kv-max``, and on ``paper-xy-flex`` once more with ``--max-ms 2``. Prints a Markdown table: gains, position-loop gain Kv, margins of
-the tuned loops *on the flexible plant*, the step's steady-state errors and the circle's
-peak radial error.
+without ``--kv-max``, and on ``paper-xy`` once more with ``--max-ms 2``. Prints a
+Markdown table: gains, position-loop gain Kv, margins of the tuned loops *on the
+flexible plant*, the step's steady-state errors and the circle's peak radial error.
 
     nice -n 10 python benchmarks/structural_mode.py [--evaluations 300] [--seed 1]
 """
@@ -44,7 +44,7 @@ def main() -> None:
     ap.add_argument("--evaluations", type=int, default=300)
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
-    flex = get_platform("paper-xy-flex")
+    flex = get_platform("paper-xy")
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores)\n")
     print(
         "| tuned on | platform | kp_x | ki_x | kd_x | kp_y | ki_y | kd_y | Kv_x (1/s) | "
@@ -52,7 +52,7 @@ def main() -> None:
         "circle peak radial (um) | time (s) |"
     )
     print("|" + "---|" * 15)
-    cases = [("paper-xy", {}), ("paper-xy-flex", {}), ("paper-xy-flex", {"max_ms": 2.0})]
+    cases = [("paper-xy-rigid", {}), ("paper-xy", {}), ("paper-xy", {"max_ms": 2.0})]
     for test in (False, True):
         for name, margins in cases:
             prob, res, dt = run(name, test, args.evaluations, args.seed, margins)

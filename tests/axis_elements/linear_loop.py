@@ -1,5 +1,6 @@
-"""A linear axis pair for the elements' closed-form tests: paper-xy's plants, no limit,
-ideal drives (or a one-sample delay), no friction; the field notes' assumed PID."""
+"""A linear axis pair for the elements' closed-form tests: paper-xy-rigid's plants (the
+closed forms are those of a rigid K/(s(s+a))), no limit, ideal drives (or a one-sample
+delay), no friction; the field notes' assumed PID."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ GAINS = np.array([4e4, 2e5, 300.0, 4e4, 2e5, 300.0])  # FIELD-NOTES Part 2's ass
 
 
 def linear_system(elements=(), delay=0) -> DualAxisSystem:
-    plat = get_platform("paper-xy")
+    plat = get_platform("paper-xy-rigid")
     st = PIDStructure(derivative_filter=N_FILTER)
     return DualAxisSystem(
         plat.plant_x, plat.plant_y, H, st, st,

@@ -19,7 +19,7 @@ from dualaxis.references.scenarios import TrajectoryScenario
 from dualaxis.simulation import simulate_reference
 from dualaxis.stability.frozen import frozen_verdict, system_loop_model
 
-PLAT = get_platform("paper-xy")
+PLAT = get_platform("paper-xy-rigid")
 
 
 def _kp_a(plant) -> tuple[float, float]:

@@ -1,6 +1,6 @@
 """Friction feedforward against an independent model: scipy's solve_ivp of the same axis.
 
-Open loop (PID gains zero) the X axis of paper-xy with a static Stribeck friction map is
+Open loop (PID gains zero) the rigid X axis of paper-xy-rigid (the ODE below) with a static Stribeck friction map is
 driven by the model-inverse and friction feedforward of a back-and-forth reference
 through one reversal. The test computes the commands itself (centred differences of the
 reference, ``f (g(v) tanh(v/v_s) + s2 v)``), holds each over its sample and integrates
@@ -28,7 +28,7 @@ AMP, OMEGA, T_END = 2e-4, 2 * np.pi, 1.0
 
 
 def _system(fraction: float):
-    plat = get_platform("paper-xy")
+    plat = get_platform("paper-xy-rigid")
     fr = StribeckFriction(coulomb=FC, static=FS, stribeck_velocity=VS, viscous=S2,
                           smoothing_velocity=VE)  # fmt: skip
     els = (ModelInverse(), FrictionFeedforward(smoothing_velocity=V_S))
@@ -89,7 +89,7 @@ def test_friction_model_feedforward_is_the_exact_lugre_force_along_the_reference
     from dualaxis.axis_elements.signals import reference_signals
     from dualaxis.elements.friction import LuGreFriction
 
-    plat = get_platform("paper-xy")
+    plat = get_platform("paper-xy-rigid")
     fr = plat.friction_x
     assert isinstance(fr, LuGreFriction)
     system = DualAxisSystem(plat.plant_x, plat.plant_y, H, friction_x=fr)

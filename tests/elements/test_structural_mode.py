@@ -11,6 +11,7 @@ the numpy reference against the compiled kernel.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import control as ct
 import numpy as np
@@ -57,6 +58,22 @@ def two_mass(k_gain: float, a: float, mode: StructuralMode):
     return ct.tf(load), ct.tf(ct.ss(a_ss, b_ss, [[1, 0, 0, 0]], 0)), motor_v
 
 
+def test_the_realistic_preset_carries_the_mode_and_a_rigid_twin():
+    flex, rigid = get_platform("paper-xy"), get_platform("paper-xy-rigid")
+    for axis in "xy":
+        plant = getattr(flex, f"plant_{axis}")
+        assert plant.mode == PAPER_XY_MODE and plant.order == 4
+        # the rigid twin is the same table without the mode, friction at the plant input
+        assert getattr(rigid, f"plant_{axis}") == plant.with_mode(None)
+        assert getattr(rigid, f"drive_{axis}") == getattr(flex, f"drive_{axis}")
+        # the whole table's Coulomb level on either side of the compliance
+        assert getattr(rigid, f"friction_{axis}").coulomb == pytest.approx(
+            getattr(flex, f"friction_{axis}").coulomb, rel=1e-12
+        )
+    # the name the flexible table first shipped under is the same table
+    assert replace(get_platform("paper-xy-flex"), name="paper-xy") == flex
+
+
 def test_two_mass_transfer_functions_match_the_equations_of_motion():
     flex = RIGID.with_mode(MODE)
     load, motor, _ = two_mass(0.1712, 13.82, MODE)
@@ -91,7 +108,7 @@ def test_friction_reads_the_motor_velocity():
 
 
 def flex_system(comp=None, delay=1, friction=False) -> DualAxisSystem:
-    p = get_platform("paper-xy-flex")
+    p = get_platform("paper-xy")
     s = PIDStructure(derivative_filter=p.derivative_filter)
     kw = {"friction_x": p.friction_x, "friction_y": p.friction_y} if friction else {}
     return DualAxisSystem(
@@ -164,7 +181,7 @@ def test_simulated_loop_with_mode_grows_at_its_spectral_radius():
     rate = math.log(e[500:600].max() / e[200:300].max()) / 300.0
     assert rate == pytest.approx(math.log(rho), rel=0.05)
     # the same gains on the rigid plant are stable: the mode bounds them
-    rigid = get_platform("paper-xy")
+    rigid = get_platform("paper-xy-rigid")
     s = PIDStructure(derivative_filter=rigid.derivative_filter)
     sr = DualAxisSystem(rigid.plant_x, rigid.plant_y, H, s, s, PIDCompensator(),
                         drive_x=Drive(delay=1), drive_y=Drive(delay=1))  # fmt: skip
@@ -172,7 +189,7 @@ def test_simulated_loop_with_mode_grows_at_its_spectral_radius():
 
 
 def test_kernel_matches_reference_with_mode_and_friction():
-    p = get_platform("paper-xy-flex")
+    p = get_platform("paper-xy")
     c = p.controller()
     sys_ = DualAxisSystem(p.plant_x, p.plant_y, H, c, c, PIDCompensator(), p.drive_x, p.drive_y,
                           p.friction_x, p.friction_y)  # fmt: skip
@@ -186,7 +203,7 @@ def test_kernel_matches_reference_with_mode_and_friction():
 
 
 def test_mode_above_nyquist_is_refused():
-    p = get_platform("paper-xy-flex")
+    p = get_platform("paper-xy")
     with pytest.raises(DesignError, match="Nyquist"):
         DualAxisSystem(p.plant_x, p.plant_y, 1 / 250.0)  # Nyquist 125 Hz < 160 Hz
     for bad in ({"mode_hz": 0.0}, {"mode_hz": 100.0, "mode_damping": 1.5},
@@ -197,7 +214,7 @@ def test_mode_above_nyquist_is_refused():
 
 def _design(**extra) -> dict:
     d = {
-        "platform": "paper-xy-flex",
+        "platform": "paper-xy",
         "controller": {a: {"kp": 4000.0, "ki": 2e4, "kd": 60.0} for a in "xy"},
         "scenario": {"kind": "step", "angle_deg": 15.0, "amplitude": 1e-3, "duration": 0.2},
     }
@@ -225,9 +242,29 @@ def test_design_keys_round_trip(tmp_path):
     # the paper's idealisation stays the paper's: no mode
     assert PLATFORMS["paper-xy-ideal"].plant_x.mode is None
     path = tmp_path / "bad.toml"
-    path.write_text('platform = "paper-xy-flex"\nsample_time = 0.004\n[mode.x]\nmode_hz = 160\n'
+    path.write_text('platform = "paper-xy"\nsample_time = 0.004\n[mode.x]\nmode_hz = 160\n'
                     '[controller.x]\nkp = 1.0\nki = 0.0\nkd = 0.0\n'
                     '[controller.y]\nkp = 1.0\nki = 0.0\nkd = 0.0\n')  # fmt: skip
     r = CliRunner().invoke(app, ["evaluate", str(path)])
     assert r.exit_code == 2
     assert "Nyquist" in r.output and "Traceback" not in r.output
+
+
+def test_certificate_of_a_paper_xy_design_carries_the_mode():
+    # Through a design file: the certificate's frozen loop on paper-xy is python-control's
+    # closed loop of the 4th-order plant, on paper-xy-rigid that of the rigid one; a
+    # derivative that excites the mode is unstable on paper-xy only.
+    from dualaxis.stability.certificate import certify
+
+    found = {}
+    for name, kd in (("paper-xy", 2200.0), ("paper-xy", 200.0), ("paper-xy-rigid", 200.0)):
+        row = np.array([8000.0, 1e5, kd, 8000.0, 1e5, kd, 0.0, 0.0])
+        gains = {a: {"kp": 8000.0, "ki": 1e5, "kd": kd} for a in "xy"}
+        d = parse_design(_design(platform=name, controller=gains))
+        cert = certify(d.system, row[None, :6], [0.3])  # no compensator: six gains
+        ref = float(np.abs(control_poles(d.system, row, 0.3)).max())
+        assert float(cert.frozen_spectral[0]) == pytest.approx(ref, rel=1e-7)
+        assert bool(cert.frozen_stable[0]) is (ref < 1.0)
+        found[name, kd] = ref
+    assert found["paper-xy", 2200.0] > 1.0 and found["paper-xy", 200.0] < 1.0
+    assert found["paper-xy", 200.0] != pytest.approx(found["paper-xy-rigid", 200.0], rel=1e-6)

@@ -22,8 +22,8 @@ from dualaxis.machine.uncertainty import (
 )
 
 
-def realistic() -> DualAxisSystem:
-    p = PLATFORMS["paper-xy"]
+def realistic(name: str = "paper-xy") -> DualAxisSystem:
+    p = PLATFORMS[name]
     return DualAxisSystem(
         p.plant_x, p.plant_y, p.sample_time, p.controller(), p.controller(),
         drive_x=p.drive_x, drive_y=p.drive_y, friction_x=p.friction_x, friction_y=p.friction_y,
@@ -81,7 +81,8 @@ def test_a_sample_is_the_machine_its_factors_describe():
         gain=0.1, pole=0.2, mismatch=0.05, coulomb=(0.5, 2.0), stribeck=(0.5, 2.0),
         delay=(0, 2), encoder_resolution=(1e-6, 4e-6),
     )  # fmt: skip
-    nominal = realistic()
+    # every pole scales: a rigid plant's (a mode's poles: tests/machine/test_uncertainty_mode.py)
+    nominal = realistic("paper-xy-rigid")
     samples = s.sample(nominal, 5, seed=0)
     for i, sys in enumerate(samples.systems):
         f = samples.factor_dict(i)

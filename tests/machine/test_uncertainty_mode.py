@@ -21,7 +21,7 @@ def system(name: str) -> DualAxisSystem:
 
 
 def test_mode_draws_are_in_range_and_leave_other_draws_alone():
-    flex = preset_uncertainty("paper-xy-flex")
+    flex = preset_uncertainty("paper-xy")
     rigid = replace(flex, mode_frequency=0.0, mode_damping=(1.0, 1.0))
     f, g = flex.draw(50, 3), rigid.draw(50, 3)
     cols = [FACTOR_NAMES.index(n) for n in ("mode_frequency_x", "mode_frequency_y")]
@@ -29,8 +29,8 @@ def test_mode_draws_are_in_range_and_leave_other_draws_alone():
     assert np.all(np.abs(f[:, cols] - 1) <= 0.12) and np.all(g[:, cols] == 1.0)
     damp = f[:, [FACTOR_NAMES.index("mode_damping_x"), FACTOR_NAMES.index("mode_damping_y")]]
     assert np.all((damp >= 0.5) & (damp <= 1.5))
-    sam = flex.sample(system("paper-xy-flex"), 4, 3)
-    nominal = get_platform("paper-xy-flex").plant_x
+    sam = flex.sample(system("paper-xy"), 4, 3)
+    nominal = get_platform("paper-xy").plant_x
     for s, row in zip(sam.systems, sam.factors, strict=True):
         mode = s.plant_x.mode
         assert mode.frequency == pytest.approx(nominal.mode.frequency * row[10])
@@ -38,11 +38,11 @@ def test_mode_draws_are_in_range_and_leave_other_draws_alone():
         # the rigid part is scaled as a rigid plant is
         assert s.plant_x.rigid.num[0] == pytest.approx(nominal.rigid.num[0] * row[0])
     # a rigid plant stays rigid under a set with mode ranges
-    assert flex.sample(system("paper-xy"), 2, 3).systems[0].plant_x.mode is None
+    assert flex.sample(system("paper-xy-rigid"), 2, 3).systems[0].plant_x.mode is None
 
 
 def test_mode_range_past_nyquist_is_refused():
-    s = system("paper-xy-flex")
+    s = system("paper-xy")
     s = replace(s, sample_time=1 / 360.0)  # Nyquist 180 Hz: 160 Hz is inside
     with pytest.raises(DesignError, match="Nyquist"):
         UncertaintySet(mode_frequency=0.2).check_nominal(s)

@@ -73,7 +73,7 @@ def reference(sys_: DualAxisSystem, gains, delay: int, n: float) -> dict:
 
 @pytest.mark.parametrize(
     ("preset", "delay", "n"),
-    [("paper-xy", 1, N), ("paper-xy", 0, math.inf), ("paper-xy-flex", 1, N)],
+    [("paper-xy-rigid", 1, N), ("paper-xy-rigid", 0, math.inf), ("paper-xy", 1, N)],
 )
 @pytest.mark.filterwarnings("ignore:stability_margins")
 def test_margins_agree_with_python_control(preset, delay, n):

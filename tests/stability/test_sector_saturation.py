@@ -33,7 +33,7 @@ from dualaxis.stability.saturation import command_rows, saturation_region
 from dualaxis.stability.sector import sector_certificate, sector_screen
 
 H = 1e-3
-PX, PY = PRESETS["paper-xy"]
+PX, PY = PRESETS["paper-xy-rigid"]  # the rigid plants NONE_PID and NET were found on
 NONE_PID = (5403.04, 424334.1, 1708.66, 3164.55, 248519.3, 1180.54)
 #: A 2-2-1 network the circle criterion passes (effective gain ~1.8e4 V/m on eps).
 NET = (6199.255, 412053.7, 1328.502, 3521.360, 170402.6, 1362.081,

@@ -205,7 +205,8 @@ def test_contour_bounds_closed_forms():
 
     from dualaxis.tuning import contour_bounds, default_bounds
 
-    prob = TuningProblem.paper(15.0, "pid", platform="paper-xy")
+    # the closed forms are the rigid plant's (the bounds read the plant the design has)
+    prob = TuningProblem.paper(15.0, "pid", platform="paper-xy-rigid")
     w = 2 * math.pi / (20 * 1e-3)  # the fastest loop 1 kHz supports
     b = contour_bounds(prob.system)
     for i, (k, a) in ((0, (0.1712, 13.82)), (3, (0.26615, 12.571))):

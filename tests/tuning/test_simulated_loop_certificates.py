@@ -107,7 +107,9 @@ def test_the_network_never_passes_the_lmi() -> None:
     from dualaxis.stability import certify
     from dualaxis.tuning import check_certifiable
 
-    prob = TuningProblem.paper(15.0, "neural", platform="paper-xy", form="parallel")
+    # the rigid table: NONE_PID's derivative (1.7e3 V s/m) was set on it; on paper-xy's
+    # mode the circle criterion below has no solution for it
+    prob = TuningProblem.paper(15.0, "neural", platform="paper-xy-rigid", form="parallel")
     lmi = replace(prob, fitness=Fitness(certificate="lmi"))
     with pytest.raises(DesignError, match="linearisation at the origin"):
         check_certifiable(lmi)

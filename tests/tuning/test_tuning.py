@@ -424,7 +424,8 @@ def test_the_default_form_follows_the_platform():
 def test_realistic_bounds_search_the_integral_time():
     from dualaxis.tuning import IntegralTimeBounds, integral_time_range
 
-    b = TuningProblem.paper(15.0, "none", platform="paper-xy").bounds
+    # the kp floor's closed form is the rigid plant's |G| (the bounds read the design's)
+    b = TuningProblem.paper(15.0, "none", platform="paper-xy-rigid").bounds
     assert isinstance(b, IntegralTimeBounds)
     # by hand: 4 / (2 pi / (20 h)) = 40 h / pi at h = 1 ms; 3 s run / 3
     assert b.ti_lower == pytest.approx(0.04 / math.pi, rel=1e-15)

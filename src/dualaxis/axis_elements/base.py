@@ -151,7 +151,12 @@ def check_nonneg(value: Any, what: str, *, positive: bool = False) -> float:
 def plant_inverse(plant: Any) -> tuple[float, float]:
     """``(a/K, 1/K)`` of a plant ``K / (s (s + a))`` (V s/m, V s^2/m): the voltage that
     moves it at unit velocity and at unit acceleration, the ideal ``FF1`` and ``FF2``
-    (FIELD-NOTES). A plant of another form is refused, naming it."""
+    (FIELD-NOTES). A plant with a first structural mode gives its rigid body's: the mode
+    keeps the rigid plant's low-frequency behaviour, so the rigid-body feedforward is the
+    inverse below the resonance (inverting the mode would excite it). A plant of another
+    form is refused, naming it."""
+    if getattr(plant, "mode", None) is not None:
+        plant = plant.with_mode(None)
     num = np.trim_zeros(np.asarray(plant.num, float), "f")
     den = np.trim_zeros(np.asarray(plant.den, float), "f")
     if num.size != 1 or den.size != 3 or den[-1] != 0.0 or num[0] == 0.0:

@@ -97,8 +97,9 @@ SpecSSE = Annotated[
 PlatformOpt = Annotated[
     str,
     typer.Option(
-        help="Platform preset without a design file: paper-xy (realistic, SI, +-10 V drive) | "
-        "paper-xy-ideal (the paper as printed) | watch-polisher-ideal | watch-polisher."
+        help="Platform preset without a design file: paper-xy (realistic, SI, +-10 V "
+        "drive, 160 Hz mode) | paper-xy-rigid (the same, rigid axes) | paper-xy-ideal "
+        "(the paper as printed) | watch-polisher-ideal | watch-polisher."
     ),
 ]
 CertificateOpt = Annotated[

@@ -16,12 +16,17 @@ A :class:`Platform` is what a design file's ``platform = "..."`` names. Two fami
     Stribeck and bristle parameters), 1 um encoders (a 10 mm lead with 2500 lines x 4: 1 um per
     count), sampled at 1 kHz (the SERCOS position-loop rate is 0.25-2 ms: Beckhoff
     infosys), and a derivative filter ``N = 2 pi fs / 10`` (628 rad/s at 1 kHz: filter
-    well below the Nyquist rate, at the usual "sample at 10x the bandwidth" rule). The
-    paper's "unit step" is 1 mm. Sources are collected in ``docs/platforms.md``.
+    well below the Nyquist rate, at the usual "sample at 10x the bandwidth" rule). Each
+    axis carries a first structural mode (:data:`PAPER_XY_MODE`: 160 Hz, the two-mass
+    model of :mod:`dualaxis.elements.structural_mode`), its friction on the motor side:
+    the mode, not a cap on the gains, bounds a tune. The paper's "unit step" is 1 mm.
+    Sources are collected in ``docs/platforms.md``.
+``paper-xy-rigid``
+    ``paper-xy`` without the mode (rigid ``K / (s (s + a))`` axes, friction at the plant
+    input): the realistic drives on the paper's rigid plants, for closed forms that
+    hold only for a rigid axis.
 ``paper-xy-flex``
-    ``paper-xy`` with a first structural mode on each axis
-    (:data:`PAPER_XY_MODE`: the two-mass model of
-    :mod:`dualaxis.elements.structural_mode`), its friction on the motor side.
+    The same table as ``paper-xy`` (the name it first shipped under).
 ``paper-xy-ideal``, ``watch-polisher-ideal``
     The paper's idealisation exactly as printed and as the reproduction uses it: the
     coefficients read in m/V (and rad/V), no command limit, ideal drives, ideal
@@ -183,7 +188,7 @@ def _motor_side_friction(plant: Plant, mode: StructuralMode) -> LuGreFriction:
 
 _REAL_X = Plant((0.1712,), (1.0, 13.82, 0.0), name="X", unit="m")
 _REAL_Y = Plant((0.26615,), (1.0, 12.571, 0.0), name="Y", unit="m")
-#: The first structural mode of ``paper-xy-flex``'s axes. 160 Hz: the axial mode
+#: The first structural mode of ``paper-xy``'s axes. 160 Hz: the axial mode
 #: ``sqrt(k / m) / 2 pi`` of the ball-screw axis of shohei/emt3102-cnc (moving mass 100 kg,
 #: axial stiffness 1e8 N/m; FIELD-NOTES, "small public analogue"; our derivation), the one
 #: sourced stiffness and mass pair in the notes; published ball-screw drives put their
@@ -200,26 +205,12 @@ _POLISHER = (
     Plant((171.2,), (1.0, 13.82, 0.0), name="X", unit="m"),
 )
 
-#: The presets by name (see the module docstring for what each stands for).
-PLATFORMS: dict[str, Platform] = {
-    "paper-xy": Platform(
-        "paper-xy",
-        _REAL_X,
-        _REAL_Y,
-        drive_x=_realistic_drive(),
-        drive_y=_realistic_drive(),
-        friction_x=_guide_friction(_REAL_X),
-        friction_y=_guide_friction(_REAL_Y),
-        command_limit=10.0,
-        derivative_filter=realistic_derivative_filter(1e-3),
-        sample_time=1e-3,
-        step=1e-3,
-        ideal=False,
-        travel=(DEFAULT_TRAVEL, DEFAULT_TRAVEL),
-        steady_state_counts=REALISTIC_STEADY_STATE_COUNTS,
-    ),
-    "paper-xy-flex": Platform(
-        "paper-xy-flex",
+
+def _realistic_flexible(name: str) -> Platform:
+    """The realistic table with its first structural mode on each axis
+    (:data:`PAPER_XY_MODE`), its friction on the motor side: ``paper-xy``."""
+    return Platform(
+        name,
         _REAL_X.with_mode(PAPER_XY_MODE),
         _REAL_Y.with_mode(PAPER_XY_MODE),
         drive_x=_realistic_drive(),
@@ -235,7 +226,30 @@ PLATFORMS: dict[str, Platform] = {
         ideal=False,
         travel=(DEFAULT_TRAVEL, DEFAULT_TRAVEL),
         steady_state_counts=REALISTIC_STEADY_STATE_COUNTS,
+    )
+
+
+#: The presets by name (see the module docstring for what each stands for).
+PLATFORMS: dict[str, Platform] = {
+    "paper-xy": _realistic_flexible("paper-xy"),
+    "paper-xy-rigid": Platform(
+        "paper-xy-rigid",
+        _REAL_X,
+        _REAL_Y,
+        drive_x=_realistic_drive(),
+        drive_y=_realistic_drive(),
+        friction_x=_guide_friction(_REAL_X),
+        friction_y=_guide_friction(_REAL_Y),
+        command_limit=10.0,
+        derivative_filter=realistic_derivative_filter(1e-3),
+        sample_time=1e-3,
+        step=1e-3,
+        ideal=False,
+        travel=(DEFAULT_TRAVEL, DEFAULT_TRAVEL),
+        steady_state_counts=REALISTIC_STEADY_STATE_COUNTS,
     ),
+    # The name the flexible table first shipped under: design files naming it still load.
+    "paper-xy-flex": _realistic_flexible("paper-xy-flex"),
     "paper-xy-ideal": Platform("paper-xy-ideal", _IDEAL_X, _IDEAL_Y),
     "watch-polisher-ideal": Platform("watch-polisher-ideal", *_POLISHER),
     "watch-polisher": Platform("watch-polisher", *_POLISHER),

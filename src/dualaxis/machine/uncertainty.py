@@ -279,7 +279,10 @@ class UncertaintySet:
             raise DesignError(f"the sampling seed must be a non-negative integer, got {seed!r}")
         rng = np.random.default_rng(np.random.SeedSequence([int(seed), SAMPLING_TAG]))
         u = rng.random((int(m), _N_UNIFORMS))
-        return self.factors(u, rng.random((int(m), _N_MODE_UNIFORMS)))
+        # The modes' uniforms from a stream of their own: drawn after ``u`` from the same
+        # one, the first k of m draws would differ from the k of a shorter sample.
+        mode_rng = np.random.default_rng(np.random.SeedSequence([int(seed), SAMPLING_TAG, 1]))
+        return self.factors(u, mode_rng.random((int(m), _N_MODE_UNIFORMS)))
 
     def sample(self, system: DualAxisSystem, m: int, seed: int) -> PlantSamples:
         """``m`` machines drawn from this set around ``system``, from ``seed``."""
@@ -388,24 +391,20 @@ def perturbed(system: DualAxisSystem, f: np.ndarray) -> DualAxisSystem:
 #: together with mass, FIELD-NOTES Part 2), +-5 % between the axes (Y carries X: the axes
 #: are not the same machine; an assumption).
 _PLANT_ONLY = UncertaintySet(gain=0.10, pole=0.20, mismatch=0.05)
+# Friction x0.5-x2 per axis: load changes Coulomb friction markedly (Lee et al., IJMTM
+# 2015, in FIELD-NOTES Part 2) and THK's own rolling coefficient spans 0.002-0.003
+# (x0.67-x1 of the preset's); the Stribeck excess likewise. Delay 0-2 samples around the
+# nominal one (a faster drive, or one more period on a fieldbus or in the amplifier). The
+# encoder stays the nominal 1 um: a machine's encoder is known.
+_REALISTIC = replace(_PLANT_ONLY, coulomb=(0.5, 2.0), stribeck=(0.5, 2.0), delay=(0, 2))
+_REALISTIC_FLEXIBLE = replace(_REALISTIC, mode_frequency=0.12, mode_damping=(0.5, 1.5))
 PRESET_SETS: dict[str, UncertaintySet] = {
-    # Friction x0.5-x2 per axis: load changes Coulomb friction markedly (Lee et al., IJMTM
-    # 2015, in FIELD-NOTES Part 2) and THK's own rolling coefficient spans 0.002-0.003
-    # (x0.67-x1 of the preset's); the Stribeck excess likewise. Delay 0-2 samples around
-    # the nominal one (a faster drive, or one more period on a fieldbus or in the
-    # amplifier). The encoder stays the nominal 1 um: a machine's encoder is known.
-    "paper-xy": replace(_PLANT_ONLY, coulomb=(0.5, 2.0), stribeck=(0.5, 2.0), delay=(0, 2)),
-    # paper-xy's set, and its modes: frequency +-12 % (a stiffness +-25 %, systune's
-    # example range in FIELD-NOTES, moves sqrt(k) by +-12 %; the carriage position and
-    # the load move a ball screw's axial mode too) and damping x0.5-x1.5 (systune's +-50 %).
-    "paper-xy-flex": replace(
-        _PLANT_ONLY,
-        coulomb=(0.5, 2.0),
-        stribeck=(0.5, 2.0),
-        delay=(0, 2),
-        mode_frequency=0.12,
-        mode_damping=(0.5, 1.5),
-    ),
+    "paper-xy-rigid": _REALISTIC,
+    # paper-xy's modes as well: frequency +-12 % (a stiffness +-25 %, systune's example
+    # range in FIELD-NOTES, moves sqrt(k) by +-12 %; the carriage position and the load
+    # move a ball screw's axial mode too) and damping x0.5-x1.5 (systune's +-50 %).
+    "paper-xy": _REALISTIC_FLEXIBLE,
+    "paper-xy-flex": _REALISTIC_FLEXIBLE,
     # The idealisations have no friction and ideal drives: the plants alone vary.
     "paper-xy-ideal": _PLANT_ONLY,
     "watch-polisher-ideal": _PLANT_ONLY,
