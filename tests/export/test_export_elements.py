@@ -181,10 +181,12 @@ def test_json_and_mat_carry_the_elements():
     assert ff["parameters"] == [80.0, 47.0, 5.8, 3.7] and ff["settings"]["preview"] == 1
     assert doc["c_interface"]["preview_samples"] >= 1
     # The observer: inside the loop, its tuned bandwidths and gains, its model written out
-    # (the loop's own plant K / (s (s + a)) and drive delay), its rows the Q poles.
+    # (the rigid body K / (s (s + a)) of the loop's own plant, whose structural mode it
+    # leaves out, and the drive delay), its rows the Q poles.
     dob = doc["axis_elements"][-1]
     assert dob["placement"] == "inside" and dob["parameters"] == [30.0, 25.0, 0.9, 0.8]
-    plant = design.system.plant_x
+    assert design.system.plant_x.mode is not None
+    plant = design.system.plant_x.with_mode(None)
     assert dob["settings"]["plant_gain_x"] == pytest.approx(plant.num[-1] / plant.den[0])
     assert dob["settings"]["plant_pole_x"] == pytest.approx(plant.den[1] / plant.den[0])
     assert dob["settings"]["model_delay_x"] == design.system.drive_x.delay == 1
