@@ -230,3 +230,56 @@ def test_machines_in_one_call_equal_each_machine_alone_with_elements(design):
         alone = da.simulate_metrics(s, pop, design.scenario)
         np.testing.assert_array_equal(met.contour["max"], alone.contour["max"])
         np.testing.assert_array_equal(met.x.steady_state_error, alone.x.steady_state_error)
+
+
+def test_the_observer_example_loads_round_trips_and_rejects_a_load(tmp_path):
+    """examples/ff-friction-dob-koren.toml: feedforward, friction feedforward and the
+    disturbance observer beside Koren's CCC; the observer (inside the loop, so it gets a
+    linear model for the certificate) cuts the deviation a load step causes to less than
+    half of the same design's without it (numpy reference, the realistic table)."""
+    from pathlib import Path
+
+    from dualaxis.elements.loads import Load
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "ff-friction-dob-koren.toml"
+    d = da.load_design(path)
+    kinds = [e.kind for e in d.system.elements]
+    assert kinds == ["feedforward", "friction-feedforward", "disturbance-observer"]
+    assert d.system.compensator.kind == "pid"
+    da.save_design(d, tmp_path / "again.toml")
+    again = da.load_design(tmp_path / "again.toml")
+    assert again.system == d.system
+    np.testing.assert_array_equal(again.params, d.params)
+    parts = d.system.elements[2].loop_parts(d.params[-4:], d.system.element_context())
+    assert [p.axis for p in parts] == [0, 1]
+    quiet = da.StepScenario(15.0, 1e-3, 0.8)
+    loaded = da.StepScenario(15.0, 1e-3, 0.8, load_x=Load.step(1.0, 0.4))
+    without = d.system.with_elements(d.system.elements[:2])
+    peaks = []
+    for system, params in ((d.system, d.params), (without, d.params[:-4])):
+        a = da.simulate(system, params, loaded, engine="numpy")
+        b = da.simulate(system, params, quiet, engine="numpy")
+        peaks.append(np.max(np.abs(a.x[0] - b.x[0])))
+    assert peaks[0] < 0.5 * peaks[1], peaks
+
+
+def test_a_reused_layout_gives_the_bits_of_a_fresh_one(design, runs):
+    """The kernel's arguments with axis elements are laid out once per system and scenario
+    (and a population's rows kept): later populations, and one run again after another,
+    give the bits of a layout packed from scratch."""
+    from dualaxis.simulation import kernel
+    from dualaxis.simulation.kernel import element_pack
+
+    sc, pop, _ref, _got = runs
+    step = da.StepScenario(15.0, 1e-3, 0.2)
+    others = pop[::-1] * 1.01
+    for scenario in (sc, step):
+        kernel._PACKED.clear()
+        element_pack._ROWS.clear()
+        fresh = simulate_compiled(design.system, others, scenario)
+        simulate_compiled(design.system, pop, scenario)  # lays out, keeps pop's rows
+        assert any(v[0] is design.system for v in element_pack._ROWS.values())
+        for _ in range(2):  # a new population, then the same again
+            again = simulate_compiled(design.system, others, scenario)
+            for name in ("x", "y", "u_x", "u_y", "d"):
+                np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name))

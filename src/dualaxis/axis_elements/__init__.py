@@ -22,6 +22,7 @@ from dualaxis.axis_elements.base import (
     CompiledElement,
     ElementContext,
     LoopPart,
+    candidate_rows,
     element_rows,
 )
 from dualaxis.axis_elements.dob import DisturbanceObserver
@@ -47,6 +48,7 @@ __all__ = [
     "LoopPart",
     "ModelInverse",
     "ReversalPulse",
+    "candidate_rows",
     "element_class",
     "element_rows",
     "reference_signals",

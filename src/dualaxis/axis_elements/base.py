@@ -50,6 +50,7 @@ __all__ = [
     "ElementCCode",
     "ElementContext",
     "LoopPart",
+    "candidate_rows",
     "check_nonneg",
     "element_rows",
     "plant_inverse",
@@ -315,14 +316,11 @@ def element_rows(
     """All elements' rows side by side ``(B, sum Q)``, settings concatenated, and each
     element's column and settings ranges (the layout the kernel and the reference use)."""
     nb = gains.shape[0]
-    blocks, sets, cols, sranges = [], [], [], []
+    blocks = _row_blocks(elements, params, gains, context)
+    sets, cols, sranges = [], [], []
     c0 = s0 = 0
-    for el, p in zip(elements, params, strict=True):
-        r = np.asarray(el.rows(p, gains, context), dtype=float)
+    for el, r in zip(elements, blocks, strict=True):
         s = np.asarray(el.settings(context), dtype=float).ravel()
-        if r.ndim != 2 or r.shape[0] != nb:
-            raise DesignError(f"the {el.kind!r} element's rows must be (B, Q), got {r.shape}")
-        blocks.append(r)
         sets.append(s)
         cols.append((c0, c0 + r.shape[1]))
         sranges.append((s0, s0 + s.size))
@@ -331,3 +329,26 @@ def element_rows(
     rows = np.hstack(blocks) if blocks else np.zeros((nb, 0))
     settings = np.concatenate(sets) if sets else np.zeros(0)
     return np.ascontiguousarray(rows), np.ascontiguousarray(settings), cols, sranges
+
+
+def candidate_rows(
+    elements: tuple[AxisElement, ...], params: list[np.ndarray], gains: np.ndarray, context: Any
+) -> np.ndarray:
+    """The rows of :func:`element_rows` alone (what changes from candidate to candidate:
+    the settings and the layout follow from the structure and the loop)."""
+    blocks = _row_blocks(elements, params, gains, context)
+    rows = np.hstack(blocks) if blocks else np.zeros((gains.shape[0], 0))
+    return np.ascontiguousarray(rows)
+
+
+def _row_blocks(
+    elements: tuple[AxisElement, ...], params: list[np.ndarray], gains: np.ndarray, context: Any
+) -> list[np.ndarray]:
+    nb = gains.shape[0]
+    blocks = []
+    for el, p in zip(elements, params, strict=True):
+        r = np.asarray(el.rows(p, gains, context), dtype=float)
+        if r.ndim != 2 or r.shape[0] != nb:
+            raise DesignError(f"the {el.kind!r} element's rows must be (B, Q), got {r.shape}")
+        blocks.append(r)
+    return blocks

@@ -114,23 +114,43 @@ def design(num: np.ndarray, den: np.ndarray, radius: float) -> tuple[np.ndarray,
 
 @_inline
 def _axis(ep, o, ng, nh, yd, k, preview, hist, acc, out, n):
-    """One axis's ZPETC outputs ``out`` (m) at sample ``k``; shifts the history ``hist``.
-    Taps outside, candidates inside: unit-stride rows that LLVM vectorises."""
+    """One axis's ZPETC outputs ``out`` (m) at sample ``k``. Taps outside, candidates
+    inside: unit-stride rows that LLVM vectorises; four taps a pass (each candidate's
+    sum in :meth:`ZPETC.reference_step`'s order), so the sum is loaded and stored once per
+    four taps. ``hist`` is a ring: the output of sample ``k - 1 - i`` is in row
+    ``(k - 1 - i) mod nh`` (the same values as a shifted history, without the shift)."""
     last = yd.size - 1
+    base = k + preview
+    y0 = yd[min(max(base, 0), last)]
     for j in range(n):
-        acc[j] = 0.0
-    for i in range(ng):
-        y = yd[min(max(k + preview - i, 0), last)]
+        acc[j] = 0.0 + ep[o, j] * y0
+    i = 1
+    while i + 3 < ng:
+        y0 = yd[min(max(base - i, 0), last)]
+        y1 = yd[min(max(base - i - 1, 0), last)]
+        y2 = yd[min(max(base - i - 2, 0), last)]
+        y3 = yd[min(max(base - i - 3, 0), last)]
+        r0, r1, r2, r3 = o + i, o + i + 1, o + i + 2, o + i + 3
         for j in range(n):
-            acc[j] += ep[o + i, j] * y
+            a = acc[j] + ep[r0, j] * y0
+            a = a + ep[r1, j] * y1
+            a = a + ep[r2, j] * y2
+            acc[j] = a + ep[r3, j] * y3
+        i += 4
+    while i < ng:
+        y0 = yd[min(max(base - i, 0), last)]
+        for j in range(n):
+            acc[j] = acc[j] + ep[o + i, j] * y0
+        i += 1
     for i in range(nh):
+        row = (k - 1 - i) % nh
         for j in range(n):
-            acc[j] -= ep[o + ng + i, j] * hist[i, j]
-    for i in range(nh - 1, 0, -1):
+            acc[j] = acc[j] - ep[o + ng + i, j] * hist[row, j]
+    if nh > 0:
+        row = k % nh
         for j in range(n):
-            hist[i, j] = hist[i - 1, j]
+            hist[row, j] = acc[j]
     for j in range(n):
-        hist[0, j] = acc[j]
         out[j] = acc[j]
 
 

@@ -44,10 +44,11 @@ import numpy as np
 from dualaxis.axis_elements import element_rows, reference_signals
 from dualaxis.core.errors import DesignError
 from dualaxis.machine.system import DualAxisSystem
-from dualaxis.references.paths import Path
+from dualaxis.references.paths import Path, PathScenario
 from dualaxis.references.paths.polyline import Polyline
 from dualaxis.references.scenarios import Reference, StepScenario
 from dualaxis.simulation.kernel.build import kernel_for
+from dualaxis.simulation.kernel.element_pack import reuse_element_layout
 from dualaxis.simulation.kernel.layout import LANES, MAX_BLOCK, METRICS, SERIES
 from dualaxis.simulation.kernel.metrics_pass import N_RAW, metrics_from_raw
 from dualaxis.simulation.kernel.path_stage import (
@@ -117,6 +118,11 @@ def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
 _PACKED: dict[tuple[int, int], tuple[Any, Any, tuple[Reference, Any, tuple]]] = {}
 
 
+#: The scenarios whose layout a loop with axis elements reuses (immutable: frozen
+#: dataclasses); the reference signals of the elements are then computed once.
+_REUSED_WITH_ELEMENTS = (StepScenario, PathScenario)
+
+
 def _pack(
     system: DualAxisSystem, params: Any, scenario: Any, scheduled_gains: Any = None
 ) -> tuple[Reference, Any, tuple]:
@@ -134,6 +140,8 @@ def _pack(
                 *control[3:],
             )
             return ref, kernel, (plant, control, reference, drives)
+    if scheduled_gains is None and system.elements and type(scenario) in _REUSED_WITH_ELEMENTS:
+        return reuse_element_layout(_PACKED, system, params, scenario, _pack_all)
         packed = _pack_all(system, params, scenario, None)
         if len(_PACKED) > 16:
             _PACKED.clear()
