@@ -113,39 +113,48 @@ def design(num: np.ndarray, den: np.ndarray, radius: float) -> tuple[np.ndarray,
 
 
 @_inline
-def _axis(ep, o, ng, nh, yd, k, preview, hist, acc, out, n):
-    """One axis's ZPETC outputs ``out`` (m) at sample ``k``. Taps outside, candidates
-    inside: unit-stride rows that LLVM vectorises; four taps a pass (each candidate's
-    sum in :meth:`ZPETC.reference_step`'s order), so the sum is loaded and stored once per
-    four taps. ``hist`` is a ring: the output of sample ``k - 1 - i`` is in row
-    ``(k - 1 - i) mod nh`` (the same values as a shifted history, without the shift)."""
+def _axis(ep, o, ng, nh, gi, hi, yd, k, preview, hist, acc, out, n):
+    """One axis's ZPETC outputs ``out`` (m) at sample ``k``, from the taps ``gi`` of ``g``
+    and ``hi`` of ``h`` that are not zero for every candidate of the block (:func:`_live`).
+
+    Taps outside, candidates inside: unit-stride rows that LLVM vectorises; four taps a
+    pass (each candidate's sum in :meth:`ZPETC.reference_step`'s order), so the sum is
+    loaded and stored once per four taps. ``hist`` is a ring: the output of sample
+    ``k - 1 - i`` is in row ``(k - 1 - i) mod nh`` (the values of a shifted history,
+    without the shift). A zero tap left out changes no bit: the sum starts at ``+0`` and
+    never becomes ``-0`` (a sum is ``-0`` only if both terms are), and adding ``+-0``
+    (a zero times a finite reference or output) leaves any other value as it is."""
     last = yd.size - 1
     base = k + preview
-    y0 = yd[min(max(base, 0), last)]
     for j in range(n):
-        acc[j] = 0.0 + ep[o, j] * y0
-    i = 1
-    while i + 3 < ng:
-        y0 = yd[min(max(base - i, 0), last)]
-        y1 = yd[min(max(base - i - 1, 0), last)]
-        y2 = yd[min(max(base - i - 2, 0), last)]
-        y3 = yd[min(max(base - i - 3, 0), last)]
-        r0, r1, r2, r3 = o + i, o + i + 1, o + i + 2, o + i + 3
+        acc[j] = 0.0
+    ng_live = gi.size
+    i = 0
+    while i + 3 < ng_live:
+        t0, t1, t2, t3 = gi[i], gi[i + 1], gi[i + 2], gi[i + 3]
+        y0 = yd[min(max(base - t0, 0), last)]
+        y1 = yd[min(max(base - t1, 0), last)]
+        y2 = yd[min(max(base - t2, 0), last)]
+        y3 = yd[min(max(base - t3, 0), last)]
+        r0, r1, r2, r3 = o + t0, o + t1, o + t2, o + t3
         for j in range(n):
             a = acc[j] + ep[r0, j] * y0
             a = a + ep[r1, j] * y1
             a = a + ep[r2, j] * y2
             acc[j] = a + ep[r3, j] * y3
         i += 4
-    while i < ng:
-        y0 = yd[min(max(base - i, 0), last)]
+    while i < ng_live:
+        t0 = gi[i]
+        y0 = yd[min(max(base - t0, 0), last)]
+        r0 = o + t0
         for j in range(n):
-            acc[j] = acc[j] + ep[o + i, j] * y0
+            acc[j] = acc[j] + ep[r0, j] * y0
         i += 1
-    for i in range(nh):
+    for i in hi:
         row = (k - 1 - i) % nh
+        r0 = o + ng + i
         for j in range(n):
-            acc[j] = acc[j] - ep[o + ng + i, j] * hist[row, j]
+            acc[j] = acc[j] - ep[r0, j] * hist[row, j]
     if nh > 0:
         row = k % nh
         for j in range(n):
@@ -155,22 +164,45 @@ def _axis(ep, o, ng, nh, yd, k, preview, hist, acc, out, n):
 
 
 @_inline
+def _live(ep, o, count, n):
+    """The taps ``0 .. count-1`` of rows ``o ..`` that are not zero for every candidate of
+    the block (``g`` starts with ``m - deg N_u`` exact zeros, ``h`` ends with
+    ``deg N_u``: the acceptable zeros' place holders of :func:`design`)."""
+    out = np.empty(count, np.int64)
+    m = 0
+    for i in range(count):
+        for j in range(n):
+            if ep[o + i, j] != 0.0:
+                out[m] = i
+                m += 1
+                break
+    return out[:m].copy()
+
+
+@_inline
 def _init(ep, es, sig, n):
-    mx, my = int(es[2]), int(es[4])
+    nx, mx, ny, my = int(es[1]), int(es[2]), int(es[3]), int(es[4])
     hx = np.empty((mx, n))
     hy = np.empty((my, n))
     hx[:] = sig[X, 0]
     hy[:] = sig[Y, 0]
-    return hx, hy, np.zeros(n)
+    ngx, ngy = nx + mx + 1, ny + my + 1
+    oy = ngx + mx
+    live = (
+        _live(ep, 0, ngx, n), _live(ep, ngx, mx, n), _live(ep, oy, ngy, n),
+        _live(ep, oy + ngy, my, n),
+    )  # fmt: skip
+    return hx, hy, np.zeros(n), live
 
 
 @_inline
 def _update(ws, ep, es, k, sig, mx, my, ux, uy, add_x, add_y, rp_x, rp_y, n, h):
-    hx, hy, acc = ws
+    hx, hy, acc, live = ws
+    gx, hix, gy, hiy = live
     nx, mmx, ny, mmy = int(es[1]), int(es[2]), int(es[3]), int(es[4])
     ngx = nx + mmx + 1
-    _axis(ep, 0, ngx, mmx, sig[X], k, nx, hx, acc, rp_x, n)
-    _axis(ep, ngx + mmx, ny + mmy + 1, mmy, sig[Y], k, ny, hy, acc, rp_y, n)
+    _axis(ep, 0, ngx, mmx, gx, hix, sig[X], k, nx, hx, acc, rp_x, n)
+    _axis(ep, ngx + mmx, ny + mmy + 1, mmy, gy, hiy, sig[Y], k, ny, hy, acc, rp_y, n)
 
 
 @register_element

@@ -44,9 +44,10 @@ def reuse_element_layout(
     got = cache.get(key)
     if got is not None and got[0] is system and got[1] is scenario:
         ref, kernel, (plant, control, reference, drives) = got[2]
-        gx, gy, pc = system.split(params)
-        gains = np.hstack([gx, gy])
-        rows = _rows_of(system, params, gains)
+        p = system.check_params(params)  # once: the slices below are system.split's
+        nc = system.compensator.n_params
+        gains, pc = p[:, 0:6], p[:, 6 : 6 + nc]
+        rows = _rows_of(system, p, gains)
         if rows.shape[1] == control[6].shape[1]:
             control = (
                 _f64(gains),
@@ -64,17 +65,20 @@ def reuse_element_layout(
     return packed
 
 
-def _rows_of(system: Any, params: Any, gains: np.ndarray) -> np.ndarray:
-    """The element rows of the population ``params`` (validated by ``system.split``),
-    the last population's again if it is the same bits."""
+def _rows_of(system: Any, params: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """The element rows of the validated ``(B, P)`` population ``params`` (the columns of
+    :meth:`~dualaxis.machine.system.DualAxisSystem.split_elements`), the last
+    population's again if it is the same bits."""
     p = np.ascontiguousarray(params, dtype=np.float64)
     key = p.tobytes()
     got = _ROWS.get(id(system))
     if got is not None and got[0] is system and got[1] == p.shape and got[2] == key:
         return got[3]
-    rows = candidate_rows(
-        system.elements, system.split_elements(params), gains, system.element_context()
-    )
+    parts, c0 = [], 6 + system.compensator.n_params
+    for e in system.elements:
+        parts.append(p[:, c0 : c0 + e.n_params])
+        c0 += e.n_params
+    rows = candidate_rows(system.elements, parts, gains, system.element_context())
     if len(_ROWS) > MAX_ENTRIES:
         _ROWS.clear()
     _ROWS[id(system)] = (system, p.shape, key, rows)
