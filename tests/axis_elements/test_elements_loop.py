@@ -283,3 +283,23 @@ def test_a_reused_layout_gives_the_bits_of_a_fresh_one(design, runs):
             again = simulate_compiled(design.system, others, scenario)
             for name in ("x", "y", "u_x", "u_y", "d"):
                 np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name))
+
+
+@pytest.mark.parametrize("limit", [4, 12])
+def test_element_results_do_not_depend_on_the_block_size(design, monkeypatch, limit):
+    """The elements that read a whole block (ZPETC leaves out its taps that are zero for
+    every candidate of the block; the reversal pulses skip the samples where no
+    candidate's pulse acts) give each candidate the bits of any other blocking."""
+    from dualaxis.simulation import kernel
+
+    rng = np.random.default_rng(8)
+    pop = np.tile(design.params, (30, 1)) * rng.uniform(0.8, 1.2, (30, design.params.size))
+    pop[:, -4:] = design.params[-4:]  # the observer's gains stay within 0..1
+    sc = da.StepScenario(15.0, 1e-3, 0.3)
+    whole = simulate_compiled(design.system, pop, sc)
+    monkeypatch.setattr(kernel, "MAX_BLOCK_ELEMENTS", limit)
+    monkeypatch.setattr(kernel, "MIN_BLOCK", 1)
+    assert kernel.block_size(30, 1, limit) <= limit
+    cut = simulate_compiled(design.system, pop, sc)
+    for name in ("x", "y", "u_x", "u_y", "d"):
+        np.testing.assert_array_equal(getattr(cut, name), getattr(whole, name))

@@ -48,7 +48,7 @@ from dualaxis.references.paths import Path, PathScenario
 from dualaxis.references.paths.polyline import Polyline
 from dualaxis.references.scenarios import Reference, StepScenario
 from dualaxis.simulation.kernel.build import kernel_for
-from dualaxis.simulation.kernel.element_pack import reuse_element_layout
+from dualaxis.simulation.kernel.element_pack import MAX_BLOCK_ELEMENTS, reuse_element_layout
 from dualaxis.simulation.kernel.layout import LANES, MAX_BLOCK, METRICS, SERIES
 from dualaxis.simulation.kernel.metrics_pass import N_RAW, metrics_from_raw
 from dualaxis.simulation.kernel.path_stage import (
@@ -255,8 +255,8 @@ def _pack_all(
 MIN_BLOCK = 24
 
 
-def block_size(nb: int, threads: int) -> int:
-    """Candidates per block: at most ``MAX_BLOCK``, and as many blocks as a multiple of the
+def block_size(nb: int, threads: int, max_block: int = MAX_BLOCK) -> int:
+    """Candidates per block: at most ``max_block`` (``MAX_BLOCK``), and as many blocks as a multiple of the
     thread count, so that the threads get about equal work (700 candidates on 2 threads:
     11 blocks of 60 and one of 40); a small batch is split over the threads down to
     ``MIN_BLOCK`` candidates a block (48 on 2 threads: 2 blocks of 24; 16 stay one block).
@@ -264,7 +264,7 @@ def block_size(nb: int, threads: int) -> int:
     amortise; results do not depend on the block size. Blocks of more than ``LANES``
     candidates are a multiple of it (the last may be shorter) where that keeps the
     number of blocks, so that they need no padding (:data:`.layout.LANES`)."""
-    n_blocks = max(1, -(-nb // MAX_BLOCK), min(threads, nb // MIN_BLOCK))
+    n_blocks = max(1, -(-nb // max_block), min(threads, nb // MIN_BLOCK))
     if n_blocks >= threads:
         n_blocks = -(-n_blocks // threads) * threads
     size = max(1, -(-nb // n_blocks))
@@ -302,7 +302,10 @@ def _launch(
     threads = get_threads()
     # One machine: blocks over the threads; several: each group's blocks as for one
     # thread (the groups give the threads their share).
-    bsize = block_size(group, threads if group == nb else 1)
+    # A loop with axis elements (their arrays extend the control group) has a larger
+    # fixed cost per sample and block: larger blocks (element_pack.MAX_BLOCK_ELEMENTS).
+    limit = MAX_BLOCK_ELEMENTS if len(args[1]) > 6 else MAX_BLOCK
+    bsize = block_size(group, threads if group == nb else 1, limit)
     n_blocks = (nb // group) * -(-group // bsize)
     bs, md = np.int64(bsize), np.int64(mode)
     pr = np.empty((1, N_PATH)) if praw is None else praw

@@ -22,7 +22,17 @@ import numpy as np
 
 from dualaxis.axis_elements import candidate_rows
 
-__all__ = ["reuse_element_layout"]
+__all__ = ["MAX_BLOCK_ELEMENTS", "reuse_element_layout"]
+
+#: The largest block of a loop with axis elements (``layout.MAX_BLOCK`` without): their
+#: stages add a fixed cost per sample and block (a dozen short passes per element and
+#: axis, the per-sample scalars) that larger blocks amortise. Measured with every element
+#: on (paper-xy, Koren, 256 candidates on 2 threads, medians of 21 alternating calls,
+#: load ~20): the 3 s step 53.2 ms in blocks of 64, 48.4 ms in blocks of 128 (the loop
+#: without elements 33.4 / 33.5 ms); the ISO circle 360 / 346 ms (263 / 261 ms). Results
+#: do not depend on the block size. (Here, not in :mod:`.layout`: the compiled loops
+#: depend on that file, not on this one.)
+MAX_BLOCK_ELEMENTS = 128
 
 #: Entries kept before a cache is emptied (a run touches a few systems and scenarios).
 MAX_ENTRIES = 16
