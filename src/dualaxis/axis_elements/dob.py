@@ -89,33 +89,52 @@ def zoh_double_pole(gain: float, pole: float, h: float) -> tuple[float, float, f
 
 
 @_inline
-def _axis(k, y, u, hu, yh, q, x, ep, pr, gr, es, o, d, order, add, n):
-    """One axis's observer for the block at sample ``k``: rows outside, candidates inside
-    (unit-stride passes that LLVM vectorises; a loop over the rows per candidate kept
-    the division and the Q filter scalar). The same expressions, in the same order, as
-    :meth:`DisturbanceObserver.reference_step`."""
+def _axis(k, y, u, hu, yh, q, ep, pr, gr, es, o, d, order, add, n):
+    """One axis's observer for the block at sample ``k``, in one unit-stride pass over the
+    candidates (vectorised by LLVM), the expressions of
+    :meth:`DisturbanceObserver.reference_step` in its order. ``hu`` is a ring of the
+    last ``d + 2`` applied commands: ``u[k-1-i]`` in row ``(k - i) mod (d + 2)`` (the
+    values of a shifted history, without the shift)."""
     b1, b0, a1, a2 = es[o], es[o + 1], es[o + 2], es[o + 3]
     c = b1 + b0
     if k == 0:
         for j in range(n):
             yh[0, j] = y[j]
             yh[1, j] = y[j]
-    for i in range(d + 1, 0, -1):
+    ring = d + 2
+    w, rd, rd1 = k % ring, (k - d) % ring, (k - d - 1) % ring
+    if order == 2:
         for j in range(n):
-            hu[i, j] = hu[i - 1, j]
-    for j in range(n):
-        hu[0, j] = u[j]
-    for j in range(n):
-        x[j] = (y[j] + a1 * yh[0, j] + a2 * yh[1, j] - b1 * hu[d, j] - b0 * hu[d + 1, j]) / c
-        yh[1, j] = yh[0, j]
-        yh[0, j] = y[j]
-    for i in range(order):
-        for j in range(n):
+            hd, hd1 = hu[rd, j], hu[rd1, j]
+            hu[w, j] = u[j]
+            if d == 0:
+                hd = u[j]
+            x = (y[j] + a1 * yh[0, j] + a2 * yh[1, j] - b1 * hd - b0 * hd1) / c
+            yh[1, j] = yh[0, j]
+            yh[0, j] = y[j]
             p = ep[pr, j]
-            x[j] = p * q[i, j] + (1.0 - p) * x[j]
-            q[i, j] = x[j]
-    for j in range(n):
-        add[j] = add[j] - ep[gr, j] * x[j]
+            x = p * q[0, j] + (1.0 - p) * x
+            q[0, j] = x
+            x = p * q[1, j] + (1.0 - p) * x
+            q[1, j] = x
+            add[j] = add[j] - ep[gr, j] * x
+    else:  # order 3 (the only other)
+        for j in range(n):
+            hd, hd1 = hu[rd, j], hu[rd1, j]
+            hu[w, j] = u[j]
+            if d == 0:
+                hd = u[j]
+            x = (y[j] + a1 * yh[0, j] + a2 * yh[1, j] - b1 * hd - b0 * hd1) / c
+            yh[1, j] = yh[0, j]
+            yh[0, j] = y[j]
+            p = ep[pr, j]
+            x = p * q[0, j] + (1.0 - p) * x
+            q[0, j] = x
+            x = p * q[1, j] + (1.0 - p) * x
+            q[1, j] = x
+            x = p * q[2, j] + (1.0 - p) * x
+            q[2, j] = x
+            add[j] = add[j] - ep[gr, j] * x
 
 
 @_inline
@@ -123,16 +142,16 @@ def _init(ep, es, sig, n):
     order, dx, dy = int(es[0]), int(es[1]), int(es[2])
     return (
         np.zeros((dx + 2, n)), np.zeros((dy + 2, n)), np.zeros((2, n)), np.zeros((2, n)),
-        np.zeros((order, n)), np.zeros((order, n)), np.zeros(n),
+        np.zeros((order, n)), np.zeros((order, n)),
     )  # fmt: skip
 
 
 @_inline
 def _update(ws, ep, es, k, sig, mx, my, ux, uy, add_x, add_y, rp_x, rp_y, n, h):
-    hux, huy, yhx, yhy, qx, qy, x = ws
+    hux, huy, yhx, yhy, qx, qy = ws
     order, dx, dy = int(es[0]), int(es[1]), int(es[2])
-    _axis(k, mx, ux, hux, yhx, qx, x, ep, 0, 2, es, 3, dx, order, add_x, n)
-    _axis(k, my, uy, huy, yhy, qy, x, ep, 1, 3, es, 7, dy, order, add_y, n)
+    _axis(k, mx, ux, hux, yhx, qx, ep, 0, 2, es, 3, dx, order, add_x, n)
+    _axis(k, my, uy, huy, yhy, qy, ep, 1, 3, es, 7, dy, order, add_y, n)
 
 
 @register_element

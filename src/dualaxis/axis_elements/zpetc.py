@@ -117,50 +117,76 @@ def _axis(ep, o, ng, nh, gi, hi, yd, k, preview, hist, acc, out, n):
     """One axis's ZPETC outputs ``out`` (m) at sample ``k``, from the taps ``gi`` of ``g``
     and ``hi`` of ``h`` that are not zero for every candidate of the block (:func:`_live`).
 
-    Taps outside, candidates inside: unit-stride rows that LLVM vectorises; four taps a
-    pass (each candidate's sum in :meth:`ZPETC.reference_step`'s order), so the sum is
-    loaded and stored once per four taps. ``hist`` is a ring: the output of sample
-    ``k - 1 - i`` is in row ``(k - 1 - i) mod nh`` (the values of a shifted history,
-    without the shift). A zero tap left out changes no bit: the sum starts at ``+0`` and
-    never becomes ``-0`` (a sum is ``-0`` only if both terms are), and adding ``+-0``
-    (a zero times a finite reference or output) leaves any other value as it is."""
+    Taps outside, candidates inside: unit-stride passes that LLVM vectorises, up to four
+    taps a pass (each candidate's sum in :meth:`ZPETC.reference_step`'s order), so the
+    sum is loaded and stored once per four taps, and the outputs' taps, the output and
+    its copy in one pass. ``hist`` is a ring: the output of sample ``k - 1 - i`` is in
+    row ``(k - 1 - i) mod nh`` (the values of a shifted history, without the shift). A
+    zero tap left out changes no bit: the sum starts at ``+0`` and never becomes ``-0``
+    (a sum is ``-0`` only if both terms are), and adding ``+-0`` (a zero times a finite
+    reference or output) leaves any other value as it is."""
     last = yd.size - 1
     base = k + preview
     for j in range(n):
         acc[j] = 0.0
     ng_live = gi.size
     i = 0
-    while i + 3 < ng_live:
-        t0, t1, t2, t3 = gi[i], gi[i + 1], gi[i + 2], gi[i + 3]
+    while i < ng_live:
+        cnt = min(4, ng_live - i)
+        t0 = gi[i]
+        t1 = gi[i + 1] if cnt > 1 else t0
+        t2 = gi[i + 2] if cnt > 2 else t0
+        t3 = gi[i + 3] if cnt > 3 else t0
         y0 = yd[min(max(base - t0, 0), last)]
         y1 = yd[min(max(base - t1, 0), last)]
         y2 = yd[min(max(base - t2, 0), last)]
         y3 = yd[min(max(base - t3, 0), last)]
         r0, r1, r2, r3 = o + t0, o + t1, o + t2, o + t3
+        if cnt == 4:
+            for j in range(n):
+                a = acc[j] + ep[r0, j] * y0
+                a = a + ep[r1, j] * y1
+                a = a + ep[r2, j] * y2
+                acc[j] = a + ep[r3, j] * y3
+        elif cnt == 3:
+            for j in range(n):
+                a = acc[j] + ep[r0, j] * y0
+                a = a + ep[r1, j] * y1
+                acc[j] = a + ep[r2, j] * y2
+        elif cnt == 2:
+            for j in range(n):
+                a = acc[j] + ep[r0, j] * y0
+                acc[j] = a + ep[r1, j] * y1
+        else:
+            for j in range(n):
+                acc[j] = acc[j] + ep[r0, j] * y0
+        i += cnt
+    nh_live = hi.size
+    if nh_live > 0 and nh_live <= 2:
+        # the common case (paper-xy: 2 of 3): the outputs' taps and the output in one pass
+        s0 = hi[0]
+        s1 = hi[1] if nh_live > 1 else s0
+        q0, q1 = o + ng + s0, o + ng + s1
+        w0, w1 = (k - 1 - s0) % nh, (k - 1 - s1) % nh
+        if nh_live == 2:
+            for j in range(n):
+                a = acc[j] - ep[q0, j] * hist[w0, j]
+                out[j] = a - ep[q1, j] * hist[w1, j]
+        else:
+            for j in range(n):
+                out[j] = acc[j] - ep[q0, j] * hist[w0, j]
+    else:
+        for i in hi:
+            row = (k - 1 - i) % nh
+            r0 = o + ng + i
+            for j in range(n):
+                acc[j] = acc[j] - ep[r0, j] * hist[row, j]
         for j in range(n):
-            a = acc[j] + ep[r0, j] * y0
-            a = a + ep[r1, j] * y1
-            a = a + ep[r2, j] * y2
-            acc[j] = a + ep[r3, j] * y3
-        i += 4
-    while i < ng_live:
-        t0 = gi[i]
-        y0 = yd[min(max(base - t0, 0), last)]
-        r0 = o + t0
-        for j in range(n):
-            acc[j] = acc[j] + ep[r0, j] * y0
-        i += 1
-    for i in hi:
-        row = (k - 1 - i) % nh
-        r0 = o + ng + i
-        for j in range(n):
-            acc[j] = acc[j] - ep[r0, j] * hist[row, j]
+            out[j] = acc[j]
     if nh > 0:
         row = k % nh
         for j in range(n):
-            hist[row, j] = acc[j]
-    for j in range(n):
-        out[j] = acc[j]
+            hist[row, j] = out[j]
 
 
 @_inline
