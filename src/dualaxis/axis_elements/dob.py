@@ -92,24 +92,51 @@ def zoh_double_pole(gain: float, pole: float, h: float) -> tuple[float, float, f
 
 @_inline
 def _axis(k, y, u, hu, yh, q, ep, pr, gr, es, o, d, order, add, n):
+    """One axis's observer for the block at sample ``k``, in one unit-stride pass over the
+    candidates (vectorised by LLVM), the expressions of
+    :meth:`DisturbanceObserver.reference_step` in its order. ``hu`` is a ring of the
+    last ``d + 2`` applied commands: ``u[k-1-i]`` in row ``(k - i) mod (d + 2)`` (the
+    values of a shifted history, without the shift)."""
     b1, b0, a1, a2 = es[o], es[o + 1], es[o + 2], es[o + 3]
     c = b1 + b0
-    for j in range(n):
-        if k == 0:
+    if k == 0:
+        for j in range(n):
             yh[0, j] = y[j]
             yh[1, j] = y[j]
-        for i in range(d + 1, 0, -1):
-            hu[i, j] = hu[i - 1, j]
-        hu[0, j] = u[j]
-        r = (y[j] + a1 * yh[0, j] + a2 * yh[1, j] - b1 * hu[d, j] - b0 * hu[d + 1, j]) / c
-        yh[1, j] = yh[0, j]
-        yh[0, j] = y[j]
-        p = ep[pr, j]
-        x = r
-        for i in range(order):
-            x = p * q[i, j] + (1.0 - p) * x
-            q[i, j] = x
-        add[j] = add[j] - ep[gr, j] * x
+    ring = d + 2
+    w, rd, rd1 = k % ring, (k - d) % ring, (k - d - 1) % ring
+    if order == 2:
+        for j in range(n):
+            hd, hd1 = hu[rd, j], hu[rd1, j]
+            hu[w, j] = u[j]
+            if d == 0:
+                hd = u[j]
+            x = (y[j] + a1 * yh[0, j] + a2 * yh[1, j] - b1 * hd - b0 * hd1) / c
+            yh[1, j] = yh[0, j]
+            yh[0, j] = y[j]
+            p = ep[pr, j]
+            x = p * q[0, j] + (1.0 - p) * x
+            q[0, j] = x
+            x = p * q[1, j] + (1.0 - p) * x
+            q[1, j] = x
+            add[j] = add[j] - ep[gr, j] * x
+    else:  # order 3 (the only other)
+        for j in range(n):
+            hd, hd1 = hu[rd, j], hu[rd1, j]
+            hu[w, j] = u[j]
+            if d == 0:
+                hd = u[j]
+            x = (y[j] + a1 * yh[0, j] + a2 * yh[1, j] - b1 * hd - b0 * hd1) / c
+            yh[1, j] = yh[0, j]
+            yh[0, j] = y[j]
+            p = ep[pr, j]
+            x = p * q[0, j] + (1.0 - p) * x
+            q[0, j] = x
+            x = p * q[1, j] + (1.0 - p) * x
+            q[1, j] = x
+            x = p * q[2, j] + (1.0 - p) * x
+            q[2, j] = x
+            add[j] = add[j] - ep[gr, j] * x
 
 
 @_inline

@@ -113,44 +113,122 @@ def design(num: np.ndarray, den: np.ndarray, radius: float) -> tuple[np.ndarray,
 
 
 @_inline
-def _axis(ep, o, ng, nh, yd, k, preview, hist, acc, out, n):
-    """One axis's ZPETC outputs ``out`` (m) at sample ``k``; shifts the history ``hist``.
-    Taps outside, candidates inside: unit-stride rows that LLVM vectorises."""
+def _axis(ep, o, ng, nh, gi, hi, yd, k, preview, hist, acc, out, n):
+    """One axis's ZPETC outputs ``out`` (m) at sample ``k``, from the taps ``gi`` of ``g``
+    and ``hi`` of ``h`` that are not zero for every candidate of the block (:func:`_live`).
+
+    Taps outside, candidates inside: unit-stride passes that LLVM vectorises, up to four
+    taps a pass (each candidate's sum in :meth:`ZPETC.reference_step`'s order), so the
+    sum is loaded and stored once per four taps, and the outputs' taps, the output and
+    its copy in one pass. ``hist`` is a ring: the output of sample ``k - 1 - i`` is in
+    row ``(k - 1 - i) mod nh`` (the values of a shifted history, without the shift). A
+    zero tap left out changes no bit: the sum starts at ``+0`` and never becomes ``-0``
+    (a sum is ``-0`` only if both terms are), and adding ``+-0`` (a zero times a finite
+    reference or output) leaves any other value as it is."""
     last = yd.size - 1
+    base = k + preview
     for j in range(n):
         acc[j] = 0.0
-    for i in range(ng):
-        y = yd[min(max(k + preview - i, 0), last)]
+    ng_live = gi.size
+    i = 0
+    while i < ng_live:
+        cnt = min(4, ng_live - i)
+        t0 = gi[i]
+        t1 = gi[i + 1] if cnt > 1 else t0
+        t2 = gi[i + 2] if cnt > 2 else t0
+        t3 = gi[i + 3] if cnt > 3 else t0
+        y0 = yd[min(max(base - t0, 0), last)]
+        y1 = yd[min(max(base - t1, 0), last)]
+        y2 = yd[min(max(base - t2, 0), last)]
+        y3 = yd[min(max(base - t3, 0), last)]
+        r0, r1, r2, r3 = o + t0, o + t1, o + t2, o + t3
+        if cnt == 4:
+            for j in range(n):
+                a = acc[j] + ep[r0, j] * y0
+                a = a + ep[r1, j] * y1
+                a = a + ep[r2, j] * y2
+                acc[j] = a + ep[r3, j] * y3
+        elif cnt == 3:
+            for j in range(n):
+                a = acc[j] + ep[r0, j] * y0
+                a = a + ep[r1, j] * y1
+                acc[j] = a + ep[r2, j] * y2
+        elif cnt == 2:
+            for j in range(n):
+                a = acc[j] + ep[r0, j] * y0
+                acc[j] = a + ep[r1, j] * y1
+        else:
+            for j in range(n):
+                acc[j] = acc[j] + ep[r0, j] * y0
+        i += cnt
+    nh_live = hi.size
+    if nh_live > 0 and nh_live <= 2:
+        # the common case (paper-xy: 2 of 3): the outputs' taps and the output in one pass
+        s0 = hi[0]
+        s1 = hi[1] if nh_live > 1 else s0
+        q0, q1 = o + ng + s0, o + ng + s1
+        w0, w1 = (k - 1 - s0) % nh, (k - 1 - s1) % nh
+        if nh_live == 2:
+            for j in range(n):
+                a = acc[j] - ep[q0, j] * hist[w0, j]
+                out[j] = a - ep[q1, j] * hist[w1, j]
+        else:
+            for j in range(n):
+                out[j] = acc[j] - ep[q0, j] * hist[w0, j]
+    else:
+        for i in hi:
+            row = (k - 1 - i) % nh
+            r0 = o + ng + i
+            for j in range(n):
+                acc[j] = acc[j] - ep[r0, j] * hist[row, j]
         for j in range(n):
-            acc[j] += ep[o + i, j] * y
-    for i in range(nh):
+            out[j] = acc[j]
+    if nh > 0:
+        row = k % nh
         for j in range(n):
-            acc[j] -= ep[o + ng + i, j] * hist[i, j]
-    for i in range(nh - 1, 0, -1):
+            hist[row, j] = out[j]
+
+
+@_inline
+def _live(ep, o, count, n):
+    """The taps ``0 .. count-1`` of rows ``o ..`` that are not zero for every candidate of
+    the block (``g`` starts with ``m - deg N_u`` exact zeros, ``h`` ends with
+    ``deg N_u``: the acceptable zeros' place holders of :func:`design`)."""
+    out = np.empty(count, np.int64)
+    m = 0
+    for i in range(count):
         for j in range(n):
-            hist[i, j] = hist[i - 1, j]
-    for j in range(n):
-        hist[0, j] = acc[j]
-        out[j] = acc[j]
+            if ep[o + i, j] != 0.0:
+                out[m] = i
+                m += 1
+                break
+    return out[:m].copy()
 
 
 @_inline
 def _init(ep, es, sig, n):
-    mx, my = int(es[2]), int(es[4])
+    nx, mx, ny, my = int(es[1]), int(es[2]), int(es[3]), int(es[4])
     hx = np.empty((mx, n))
     hy = np.empty((my, n))
     hx[:] = sig[X, 0]
     hy[:] = sig[Y, 0]
-    return hx, hy, np.zeros(n)
+    ngx, ngy = nx + mx + 1, ny + my + 1
+    oy = ngx + mx
+    live = (
+        _live(ep, 0, ngx, n), _live(ep, ngx, mx, n), _live(ep, oy, ngy, n),
+        _live(ep, oy + ngy, my, n),
+    )  # fmt: skip
+    return hx, hy, np.zeros(n), live
 
 
 @_inline
 def _update(ws, ep, es, k, sig, mx, my, ux, uy, add_x, add_y, rp_x, rp_y, n, h):
-    hx, hy, acc = ws
+    hx, hy, acc, live = ws
+    gx, hix, gy, hiy = live
     nx, mmx, ny, mmy = int(es[1]), int(es[2]), int(es[3]), int(es[4])
     ngx = nx + mmx + 1
-    _axis(ep, 0, ngx, mmx, sig[X], k, nx, hx, acc, rp_x, n)
-    _axis(ep, ngx + mmx, ny + mmy + 1, mmy, sig[Y], k, ny, hy, acc, rp_y, n)
+    _axis(ep, 0, ngx, mmx, gx, hix, sig[X], k, nx, hx, acc, rp_x, n)
+    _axis(ep, ngx + mmx, ny + mmy + 1, mmy, gy, hiy, sig[Y], k, ny, hy, acc, rp_y, n)
 
 
 @register_element
