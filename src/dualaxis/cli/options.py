@@ -108,7 +108,9 @@ CertificateOpt = Annotated[
         "loop (the direct loop gain < 1, less conservative) | frozen (exact frozen-heading "
         "verdict of the loop as simulated, delay included) | lmi (common Lyapunov function: "
         "a proof for any heading sequence) | sector (circle criterion with the network's tanh "
-        "units; the LMI for a linear compensator)."
+        "units; the LMI for a linear compensator) | local (lmi / sector, and the drive limit "
+        "locally: the tests never saturate a command, so the proof holds as simulated, with "
+        "the unsaturated invariant ellipsoid about them)."
     ),
 ]
 PaperFitnessOpt = Annotated[

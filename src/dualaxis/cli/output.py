@@ -162,6 +162,9 @@ _STABILITY_ROWS = (
     ("sector_certified", "circle criterion, tanh units as they are: any heading sequence"),
     ("sector_reason", "the circle criterion's verdict"),
     ("saturation_eps", "largest |ε| of the unsaturated invariant ellipsoid (local), m"),
+    ("local_certified", "proof + the test never saturates: the drive limit, locally"),
+    ("local_reason", "the local certificate's verdict"),
+    ("local_eps", "largest |ε| deviation about the test inside the margin ellipsoid, m"),
 )
 
 

@@ -155,7 +155,12 @@ def certificate_line(system: Any, cert: Any, certificate: str = "paper") -> list
                 (None, f"the drive limit, locally: no command saturates while |ε| and the state "
                        f"stay in the invariant ellipsoid (|ε| up to {si(sat, 'm', 3)})")
             )  # fmt: skip
-    if certificate in ("frozen", "lmi", "sector"):
+        lreason = str(cert.local_reason[0])
+        if not lreason.startswith("not computed"):
+            lines.append(
+                (bool(cert.local_certified[0]), f"the drive limit along the test: {lreason}")
+            )
+    if certificate in ("frozen", "lmi", "sector", "local"):
         lines = lines[2:] + lines[:2]
     return lines
 

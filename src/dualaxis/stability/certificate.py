@@ -65,6 +65,16 @@ class Certificate:
         error (m) in the invariant ellipsoid of the LMI's Lyapunov function inside which no
         drive command reaches its limit (:mod:`~dualaxis.stability.saturation`: a local
         certificate of the +-10 V limit); NaN when not computed or not certified
+        (for the network: the circle criterion's Lyapunov function, the units anywhere in
+        their sector)
+    local_certified : the any-heading proof (``lmi`` / ``sector``) holds, its unsaturated
+        ellipsoid is not empty and the design's tests (``certify(peaks=...)``) never drive
+        a command to its limit: along each test the loop as simulated is the linear loop,
+        and every deviation of the state inside the margin ellipsoid stays unsaturated and
+        decays (:func:`~dualaxis.stability.saturation.local_verdict`)
+    local_reason : its verdict (``"not computed"`` without ``lmi`` or without a test)
+    local_eps, local_position : the largest contour error and axis position deviation (m)
+        about the test's run inside the margin ellipsoid; NaN unless ``local_certified``
     frozen_local : the compensator is nonlinear: ``frozen_*``, ``gain_margin`` and
         ``lmi_*`` are statements about its linearisation at the origin (local only)
     """
@@ -98,6 +108,22 @@ class Certificate:
     saturation_eps: np.ndarray
     saturation_position: np.ndarray
     frozen_local: bool = False
+    local_certified: np.ndarray | None = None
+    local_reason: np.ndarray | None = None
+    local_eps: np.ndarray | None = None
+    local_position: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        # Built without the local fields (older callers): "not computed", never a pass.
+        nb = int(np.shape(self.nominal_stable)[0])
+        for name, fill in (
+            ("local_certified", np.zeros(nb, dtype=bool)),
+            ("local_reason", np.full(nb, "not computed", dtype=object)),
+            ("local_eps", np.full(nb, np.nan)),
+            ("local_position", np.full(nb, np.nan)),
+        ):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, fill)
 
     @property
     def certified(self) -> np.ndarray:
@@ -137,6 +163,7 @@ def certify(
     paper_only: bool = False,
     margins: bool = True,
     lmi: bool = False,
+    peaks: np.ndarray | None = None,
 ) -> Certificate:
     """Small-gain stability certificate of each candidate (Section 3.1, docs/method.md §5).
 
@@ -166,6 +193,9 @@ def certify(
         the unsaturated invariant ellipsoid (:mod:`~dualaxis.stability.as_simulated`);
         otherwise ``lmi_certified`` and ``sector_certified`` are false with
         ``"not computed"``.
+    peaks
+        ``(B, 2)`` the largest applied command of each axis (V) over every run of the
+        candidates' tests, for ``local_certified`` (with ``lmi``); ``None``: not computed.
 
     Returns
     -------
@@ -284,7 +314,7 @@ def certify(
 
     sim = loop_as_simulated(
         system, p, theta, nominal, skip=paper_only or domain != "discrete", margins=margins,
-        lmi=lmi, min_decay=min_decay,
+        lmi=lmi, min_decay=min_decay, peaks=_peaks(peaks, nb),
     )  # fmt: skip
 
     inf = np.inf
@@ -323,4 +353,17 @@ def certify(
         saturation_eps=sim.saturation_eps,
         saturation_position=sim.saturation_position,
         frozen_local=sim.local,
+        local_certified=sim.local_ok,
+        local_reason=sim.local_why,
+        local_eps=sim.local_eps,
+        local_position=sim.local_position,
     )
+
+
+def _peaks(peaks, nb: int) -> np.ndarray | None:
+    """``peaks`` as ``(B, 2)`` floats (one row broadcast), or ``None``."""
+    if peaks is None:
+        return None
+    pk = np.asarray(peaks, dtype=float)
+    pk = np.broadcast_to(pk.reshape(-1, 2) if pk.ndim < 2 else pk, (nb, 2))
+    return np.array(pk)

@@ -46,6 +46,13 @@ class LureModel:
     bias_slopes : ``(B, H)`` each unit's slope at the origin, ``psi'(b)``
     compensator_order : the derivative filter's states, the last ones
     sample_time : h, s
+    feedback_rows : ``(B, 2, n)`` each PID's feedback command over the state
+    output_rows : ``(B, 2, n)`` the positions ``y_x``, ``y_y`` over the state
+    w2 : ``(B, H)`` the output weights, ``d = W2 w`` (V)
+    input_columns : ``(B, n, 2)`` where the X and Y drive commands enter the state
+
+    The commands before the drive limit are ``u_x = u_fb,x + sin d``,
+    ``u_y = u_fb,y - cos d`` (:func:`~dualaxis.stability.saturation.network_saturation_region`).
     """
 
     a_terms: np.ndarray
@@ -55,6 +62,10 @@ class LureModel:
     bias_slopes: np.ndarray
     compensator_order: int
     sample_time: float
+    feedback_rows: np.ndarray | None = None
+    output_rows: np.ndarray | None = None
+    w2: np.ndarray | None = None
+    input_columns: np.ndarray | None = None
 
     @property
     def batch_size(self) -> int:
@@ -119,4 +130,7 @@ def lure_model(system: DualAxisSystem, params: np.ndarray) -> LureModel:
     slope = float(comp.slope)  # type: ignore[attr-defined]
     tb = np.tanh(0.5 * comp.beta * bias)  # type: ignore[attr-defined]
     bias_slopes = np.repeat((slope * (1.0 - tb**2))[:, None], hdim, axis=1)
-    return LureModel(a_terms, b_terms, c_terms, slope, bias_slopes, m.compensator_order, h)
+    return LureModel(
+        a_terms, b_terms, c_terms, slope, bias_slopes, m.compensator_order, h,
+        m.feedback_rows, m.output_rows, np.asarray(w2, dtype=float), m.input_columns,
+    )  # fmt: skip

@@ -22,6 +22,7 @@ from dualaxis.simulation.metrics import Metrics, contour_stats, drive_effort, re
 from dualaxis.stability import Certificate, certify, nominal_stable
 from dualaxis.stability.margins import AxisMargins, axis_margins
 from dualaxis.tuning.fitness import Specification, platform_specification
+from dualaxis.tuning.screening import command_peaks
 
 __all__ = ["Evaluation", "certify_design", "evaluate", "sample_time_check", "scenario_angles"]
 
@@ -36,10 +37,12 @@ def scenario_angles(scenario: Any, sample_time: float) -> np.ndarray | float:
 
 def certify_design(design: Design) -> Certificate:
     """The stability certificate of a design, over every angle its scenario visits, with
-    the frozen-heading margins and the any-heading LMI proof of the loop as simulated."""
+    the frozen-heading margins, the any-heading LMI proof of the loop as simulated and the
+    drive limit's local certificate along the design's scenario (one simulation)."""
     theta = scenario_angles(design.scenario, design.system.sample_time)
     with np.errstate(all="ignore"):  # huge or unstable gains: the report says so, not numpy
-        return certify(design.system, design.params_2d, theta, lmi=True)
+        peaks = command_peaks(design.system, design.params_2d, [design.scenario])
+        return certify(design.system, design.params_2d, theta, lmi=True, peaks=peaks)
 
 
 @dataclass(frozen=True)

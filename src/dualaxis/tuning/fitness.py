@@ -52,6 +52,7 @@ from dualaxis.references.scenarios import StepScenario
 from dualaxis.simulation import simulate_metrics
 from dualaxis.simulation.metrics import Metrics, PathContour
 from dualaxis.stability import certify, nominal_stable
+from dualaxis.tuning.screening import command_peaks
 
 __all__ = [
     "Fitness",
@@ -65,7 +66,10 @@ __all__ = [
 
 
 #: The certificates a fitness can use (see :class:`Fitness`).
-CERTIFICATES = ("paper", "loop", "frozen", "lmi", "sector")
+CERTIFICATES = ("paper", "loop", "frozen", "lmi", "sector", "local")
+
+#: The certificates that need the LMIs of :func:`~dualaxis.stability.certify` (``lmi=True``).
+LMI_CERTIFICATES = ("lmi", "sector", "local")
 
 
 @dataclass(frozen=True)
@@ -160,8 +164,10 @@ class Fitness:
         a varying heading); ``"lmi"``: the common quadratic Lyapunov function of that
         loop (a proof for every heading sequence, linear compensators); ``"sector"``: the
         circle criterion with the network's tanh units as they are (the LMI for a linear
-        compensator). The last three enter the penalty as pass (0) or fail (2) in all
-        three slots.
+        compensator); ``"local"``: that proof, and the candidate's tests never drive a
+        command to its limit, so the drive limit holds locally (the unsaturated invariant
+        ellipsoid of :mod:`dualaxis.stability.saturation` about the test's run). The last
+        four enter the penalty as pass (0) or fail (2) in all three slots.
     uncommanded
         ``"step"`` or ``"hold"``: how an axis the move does not command is scored (see the
         module docstring).
@@ -243,6 +249,8 @@ class Fitness:
             return np.asarray(certificate.lmi_certified, bool)
         if self.certificate == "sector":
             return np.asarray(certificate.sector_certified, bool)
+        if self.certificate == "local":
+            return np.asarray(certificate.local_certified, bool)
         return np.asarray(certificate.loop_certified, bool)
 
     def certificate_terms(self, certificate) -> np.ndarray:
@@ -344,9 +352,11 @@ def evaluate_fitness(
 def _evaluate(system, p, scenario, fit, engine, with_certificate, nominal) -> FitnessResult:
 
     if with_certificate:
+        local = fit.certificate == "local"
         cert = certify(
-            system, p, scenario.theta, margins=False, lmi=fit.certificate in ("lmi", "sector")
-        )
+            system, p, scenario.theta, margins=False, lmi=fit.certificate in LMI_CERTIFICATES,
+            peaks=command_peaks(system, p, [scenario]) if local else None,
+        )  # fmt: skip
         stable = np.asarray(cert.nominal_stable, bool)
     else:
         cert = None

@@ -22,6 +22,7 @@ from dualaxis.stability.screen import nominal_screen, paper_screen
 from dualaxis.tuning.bounds import default_bounds
 from dualaxis.tuning.contour_objective import ContourObjective, step_violation
 from dualaxis.tuning.fitness import (
+    LMI_CERTIFICATES,
     Fitness,
     FitnessResult,
     Specification,
@@ -30,7 +31,7 @@ from dualaxis.tuning.fitness import (
     platform_specification,
 )
 from dualaxis.tuning.robust_objective import RobustObjective, robust_result
-from dualaxis.tuning.screening import LAZY, LazyProof, screen_rows
+from dualaxis.tuning.screening import LAZY, LazyProof, command_peaks, screen_rows
 
 __all__ = ["TuningProblem", "default_form"]
 
@@ -128,6 +129,16 @@ class TuningProblem:
         if self.objective.step_constraints:
             th = np.unique(np.r_[th, self.scenario.theta])
         return th
+
+    @property
+    def tests(self) -> tuple:
+        """The scenarios a design of this problem is judged on (what the ``"local"``
+        certificate checks against the drive limit): the step, or the contour objective's
+        runs (and the step, with step constraints)."""
+        if self.objective is None:
+            return (self.scenario,)
+        runs = tuple(r.scenario for r in self.objective.runs)
+        return runs + ((self.scenario,) if self.objective.step_constraints else ())
 
     @classmethod
     def paper(
@@ -247,12 +258,14 @@ class TuningProblem:
         fit = self.fitness
         with np.errstate(all="ignore"):
             if certificate:
+                local = fit.certificate == "local"
                 cert = certify(
                     self.system,
                     p,
                     self.angles,
                     margins=False,
-                    lmi=fit.certificate in ("lmi", "sector"),
+                    lmi=fit.certificate in LMI_CERTIFICATES,
+                    peaks=command_peaks(self.system, p, self.tests) if local else None,
                 )
                 stable = np.asarray(cert.nominal_stable, bool)
             else:
@@ -325,7 +338,9 @@ class TuningProblem:
             return None
         if not self.system.compensator.n_params:
             return None
-        return self._lazy.setdefault("proof", LazyProof(self.system, fit.certificate))
+        return self._lazy.setdefault(
+            "proof", LazyProof(self.system, fit.certificate, tests=self.tests)
+        )
 
     def design(
         self, params: np.ndarray, platform: str | None = None, tuned_on: dict | None = None

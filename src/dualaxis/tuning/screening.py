@@ -10,25 +10,56 @@ with the units' slopes at the origin and at ``L`` (:func:`~dualaxis.stability.se
 proves them best first: the LMI runs only on the candidate the tune would return (and on
 the next best if that proof fails). The returned design is proven; the others only guided
 the search.
+
+``"local"`` (the drive limit, locally: :func:`~dualaxis.stability.saturation.local_verdict`)
+screens like ``"lmi"`` (linear compensators) or ``"sector"`` (the network); its proof first
+simulates the candidate's tests (one run each, :func:`command_peaks`) and refuses one whose
+command reaches the drive limit, then runs the LMI and builds the unsaturated ellipsoid.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from dualaxis.machine.system import DualAxisSystem
+from dualaxis.simulation import simulate
 from dualaxis.stability import certify
+from dualaxis.stability.as_simulated import command_limits, command_resolution
 from dualaxis.stability.frozen import frozen_verdict, system_loop_model
 from dualaxis.stability.lmi import common_lyapunov_adaptive
 from dualaxis.stability.lure import lure_model
+from dualaxis.stability.saturation import (
+    SaturationRegion,
+    local_verdict,
+    network_saturation_region,
+    saturation_region,
+)
 from dualaxis.stability.sector import sector_certificate_adaptive, sector_screen
 
-__all__ = ["LAZY", "LazyProof", "prove", "screen_rows"]
+__all__ = ["LAZY", "LazyProof", "command_peaks", "prove", "screen_rows"]
 
 #: The certificates proven lazily (an LMI per candidate).
-LAZY = ("lmi", "sector")
+LAZY = ("lmi", "sector", "local")
+
+
+def command_peaks(system: DualAxisSystem, x: np.ndarray, tests: Any) -> np.ndarray:
+    """``(B, 2)`` the largest applied command of each axis (V) of rows ``x`` over every
+    scenario in ``tests`` (the design's tests as simulated: drives, friction, limits;
+    ``inf`` where a run is not finite)."""
+    p = system.check_params(x)
+    out = np.zeros((p.shape[0], 2))
+    with np.errstate(all="ignore"):
+        for sc in tests:
+            res = simulate(system, p, sc)
+            for j, u in enumerate((res.u_x, res.u_y)):
+                u = np.abs(np.atleast_2d(u))
+                peak = np.where(np.all(np.isfinite(u), axis=1), u.max(axis=1), np.inf)
+                out[:, j] = np.maximum(out[:, j], peak)
+    return out
 
 
 def screen_rows(system: DualAxisSystem, x: np.ndarray, angles, which: str) -> np.ndarray:
@@ -36,6 +67,8 @@ def screen_rows(system: DualAxisSystem, x: np.ndarray, angles, which: str) -> np
     (``"paper"``, ``"loop"``, ``"frozen"``), or its necessary screen passes (``"lmi"``,
     ``"sector"``)."""
     comp = system.compensator
+    if which == "local":
+        which = "lmi" if comp.linear else "sector"
     if which in ("frozen", "lmi") or (which == "sector" and comp.linear):
         model = system_loop_model(system, x)
         ok = frozen_verdict(system, x, angles, margins=False, model=model).stable
@@ -50,12 +83,18 @@ def screen_rows(system: DualAxisSystem, x: np.ndarray, angles, which: str) -> np
     return np.asarray(cert.loop_certified, bool)
 
 
-def prove(system: DualAxisSystem, row: np.ndarray, which: str, angles=None) -> bool:
+def prove(
+    system: DualAxisSystem, row: np.ndarray, which: str, angles=None, tests: Any = ()
+) -> bool:
     """The LMI proof of one candidate ``row (P,)``: the common Lyapunov function over every
     heading sequence (a linear compensator), or the circle criterion over ``angles``
-    (the network; one angle: at that heading)."""
+    (the network; one angle: at that heading). ``"local"``: that proof, and ``tests`` (the
+    scenarios the design is judged on) never saturate a drive
+    (:func:`~dualaxis.stability.saturation.local_verdict`)."""
     x = system.check_params(row)
     comp = system.compensator
+    if which == "local":
+        return _prove_local(system, x, angles, tests)
     if not comp.active:
         return True  # the frozen screen is exact without a compensator
     if comp.linear:
@@ -63,6 +102,32 @@ def prove(system: DualAxisSystem, row: np.ndarray, which: str, angles=None) -> b
     if which != "sector":
         return False
     return sector_certificate_adaptive(lure_model(system, x), 0, angles).certified
+
+
+def _prove_local(system: DualAxisSystem, x: np.ndarray, angles, tests: Any) -> bool:
+    """:func:`prove`'s ``"local"``: the cheap simulation first, the LMI only if it passes."""
+    peaks = command_peaks(system, x, tests)[0]
+    limits = command_limits(system)
+    res = command_resolution(system)
+    pk = (float(peaks[0]), float(peaks[1]))
+    # The saturation check alone (a region that bounds nothing), before any LMI.
+    probe = SaturationRegion(math.inf, np.eye(1), math.inf, math.inf, math.inf, limits)
+    if not local_verdict(probe, pk, resolution=res)[0]:
+        return False  # the test saturates: no LMI needed
+    comp = system.compensator
+    if comp.linear:
+        model = system_loop_model(system, x)
+        r = common_lyapunov_adaptive(model, 0)
+        if not (r.certified and r.lyapunov is not None):
+            return False
+        region = saturation_region(model, 0, r.lyapunov, limits)
+    else:
+        lure = lure_model(system, x)
+        rs = sector_certificate_adaptive(lure, 0, angles)
+        if not (rs.certified and rs.lyapunov is not None):
+            return False
+        region = network_saturation_region(lure, 0, rs.lyapunov, limits)
+    return local_verdict(region, pk, resolution=res)[0]
 
 
 @dataclass
@@ -80,6 +145,8 @@ class LazyProof:
     system: DualAxisSystem
     which: str
     keep: int = 32
+    #: The scenarios the ``"local"`` certificate checks against the drive limit.
+    tests: tuple = ()
     proofs: int = 0
     refused: int = 0
     _best: dict[bytes, tuple[float, np.ndarray]] = field(default_factory=dict, repr=False)
@@ -107,7 +174,8 @@ class LazyProof:
         self._trim()
         for _, (f, row) in sorted(self._best.items(), key=lambda kv: -kv[1][0]):
             self.proofs += 1
-            if prove(self.system, row, self.which, angles):
+            extra = {"tests": self.tests} if self.which == "local" else {}
+            if prove(self.system, row, self.which, angles, **extra):
                 return row, f
             self.refused += 1
         return None

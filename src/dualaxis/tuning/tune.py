@@ -252,14 +252,21 @@ def tune(
         raise DesignError("the optimiser found no candidate with a finite fitness")
     lazy = problem.lazy_proof
     if lazy is not None:
-        # "lmi" / "sector": the search ran on their necessary screen; prove the best
+        # "lmi" / "sector" / "local": the search ran on their necessary screen; prove the best
         # candidates now, best first (tuning.screening).
         proven = lazy.best_proven(problem.angles)
         if proven is None:
+            local = lazy.which == "local"
             raise DesignError(
                 f"none of the {lazy.proofs} best candidates passes the {lazy.which} "
-                "certificate (each passed its necessary screen): try --certificate frozen, "
-                "or a smaller compensator box"
+                "certificate (each passed its necessary screen; "
+                + (
+                    "its proof fails or its test saturates a drive): try softer PID gains "
+                    "(the i-pd form keeps a step's commands low), "
+                    if local
+                    else "its proof fails): try "
+                )
+                + "--certificate frozen, or a smaller compensator box"
             )
         res = replace(res, x=proven[0], fitness=proven[1])
     assert res.x is not None
