@@ -148,6 +148,8 @@ def main() -> None:
     ap.add_argument("--evaluations", type=int, default=1200, help="per tuned design")
     ap.add_argument("--starts", choices=("safe", "edge"), default="safe",
                     help="compensator start: 1e3 / 1e5 V/m (safe) or just inside the edge")  # fmt: skip
+    ap.add_argument("--kinds", default="pid,neural", help="compensators to re-tune")
+    ap.add_argument("--certificates", default=",".join(CERTS), help="certificates to tune under")
     args = ap.parse_args()
     from dualaxis.tuning import CMAES_WARM_SIGMA, check_certifiable
 
@@ -164,8 +166,8 @@ def main() -> None:
     rows = [("none", "—", none)]
     print(f"none: F {1e6 * none['F']:.2f} um, G {1e6 * none['G']:.2f} um, corner "
           f"{1e6 * none['corner']:.1f} um", flush=True)  # fmt: skip
-    for kind in ("pid", "neural"):
-        for cert in CERTS:
+    for kind in args.kinds.split(","):
+        for cert in args.certificates.split(","):
             prob = widened(problem_of(kind, "parallel", False, 67.0))
             prob = replace(prob, fitness=replace(prob.fitness, certificate=cert))
             try:

@@ -144,3 +144,16 @@ def test_a_tune_under_local_returns_a_design_proven_along_its_step() -> None:
     x = np.r_[NONE_PID, np.zeros(net.system.n_params - 6)]
     x[6], x[6 + 2 * 3] = 1e3, 1.0  # one unit: a 1e3 V/m small-signal gain
     assert prove(net.system, x, "local", net.angles, tests=net.tests)
+
+
+def test_the_lazy_proof_stops_after_max_proofs(monkeypatch) -> None:
+    import dualaxis.tuning.screening as mod
+
+    calls: list[float] = []
+    monkeypatch.setattr(mod, "prove", lambda s_, r, w, a=None, tests=(): calls.append(r[6]))
+    lazy = problem("i-pd").lazy_proof
+    assert lazy is not None
+    lazy.record(rows(np.linspace(1e3, 2e4, 20)), np.linspace(0.1, 0.9, 20))
+    assert lazy.best_proven() is None
+    assert len(calls) == lazy.proofs == lazy.max_proofs == 8 and lazy.refused == 8
+    assert calls[0] == 2e4  # best first

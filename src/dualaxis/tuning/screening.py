@@ -139,12 +139,16 @@ class LazyProof:
     Attributes
     ----------
     keep : how many of the best distinct candidates are kept
+    max_proofs : at most this many proofs per tune: the kept candidates are near one
+        another, so once several fail the next ones rarely pass, and a failing circle
+        criterion costs tens of seconds
     proofs, refused : LMIs run and refused by :meth:`best_proven`
     """
 
     system: DualAxisSystem
     which: str
     keep: int = 32
+    max_proofs: int = 8
     #: The scenarios the ``"local"`` certificate checks against the drive limit.
     tests: tuple = ()
     proofs: int = 0
@@ -173,6 +177,8 @@ class LazyProof:
         """The best kept candidate whose proof passes and its fitness (``None`` if none)."""
         self._trim()
         for _, (f, row) in sorted(self._best.items(), key=lambda kv: -kv[1][0]):
+            if self.proofs >= self.max_proofs:
+                break
             self.proofs += 1
             extra = {"tests": self.tests} if self.which == "local" else {}
             if prove(self.system, row, self.which, angles, **extra):
