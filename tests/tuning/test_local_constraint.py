@@ -157,3 +157,12 @@ def test_the_lazy_proof_stops_after_max_proofs(monkeypatch) -> None:
     assert lazy.best_proven() is None
     assert len(calls) == lazy.proofs == lazy.max_proofs == 8 and lazy.refused == 8
     assert calls[0] == 2e4  # best first
+
+
+def test_a_robustness_study_does_not_claim_local_per_sample() -> None:
+    from dualaxis.tuning.montecarlo import check_certificates
+
+    assert "local" not in check_certificates(("all",))
+    assert "sector" in check_certificates(("all",))
+    with pytest.raises(DesignError, match="not checked per sample"):
+        check_certificates(("paper", "local"))

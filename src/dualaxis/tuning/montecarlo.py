@@ -157,7 +157,8 @@ def _certified(system: DualAxisSystem, params: np.ndarray, angles: Any, names: t
         return {}
     try:
         with np.errstate(all="ignore"):
-            cert = certify(system, params, angles, margins=False, lmi="lmi" in names)
+            lmi = any(n in ("lmi", "sector") for n in names)
+            cert = certify(system, params, angles, margins=False, lmi=lmi)
         return {n: bool(Fitness(certificate=n).certified(cert)[0]) for n in names}
     except (DesignError, ValueError, ArithmeticError, np.linalg.LinAlgError):
         return dict.fromkeys(names, False)
@@ -260,19 +261,28 @@ def factor_extremes(u: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 #: The certificates a study checks unless told: those that cost milliseconds per sample.
 #: ``lmi`` and ``sector`` solve an LMI per sample (seconds each); name them to have them.
 QUICK_CERTIFICATES = ("paper", "loop", "frozen")
+#: What a study can check per sample (``"all"``): every certificate but ``local``, whose
+#: verdict needs the sample's own test runs.
+SAMPLE_CERTIFICATES = tuple(c for c in CERTIFICATES if c != "local")
 
 
 def check_certificates(names: tuple[str, ...] | None) -> tuple[str, ...]:
     """The certificate names to check: ``None`` is :data:`QUICK_CERTIFICATES`, ``"all"``
-    every registered one (:data:`~dualaxis.tuning.fitness.CERTIFICATES`); an unknown
-    name is refused."""
+    every one a sample can be checked by (:data:`SAMPLE_CERTIFICATES`); an unknown name,
+    and ``local``, are refused."""
     if names == ("all",):
-        names = CERTIFICATES
+        names = SAMPLE_CERTIFICATES
     out = tuple(QUICK_CERTIFICATES if names is None else names)
-    unknown = [c for c in out if c not in CERTIFICATES]
+    if "local" in out:
+        raise DesignError(
+            "the local certificate needs each sample's own test runs and is not checked per "
+            "sample; check lmi and sector here, and the design's local verdict with certify"
+        )
+    unknown = [c for c in out if c not in SAMPLE_CERTIFICATES]
     if unknown:
         raise DesignError(
-            f"unknown certificate(s) {', '.join(unknown)}; choose from {', '.join(CERTIFICATES)}"
+            f"unknown certificate(s) {', '.join(unknown)}; choose from "
+            f"{', '.join(SAMPLE_CERTIFICATES)}"
         )
     return out
 
