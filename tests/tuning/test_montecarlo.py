@@ -18,7 +18,12 @@ from dualaxis.simulation import metrics_compiled, simulate, simulate_metrics
 from dualaxis.stability.certificate import certify
 from dualaxis.tuning.contour_objective import ContourObjective
 from dualaxis.tuning.fitness import CERTIFICATES, Fitness
-from dualaxis.tuning.montecarlo import CHUNK, factor_extremes, robustness_study
+from dualaxis.tuning.montecarlo import (
+    CHUNK,
+    SAMPLE_CERTIFICATES,
+    factor_extremes,
+    robustness_study,
+)
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 N = 10
@@ -68,12 +73,14 @@ def test_each_sample_is_its_machine_run_alone(design, serial):
 
 
 def test_every_registered_certificate_is_counted(design, serial):
-    assert tuple(serial.certified) == CERTIFICATES
+    # Every registered certificate but local (its verdict needs each sample's test runs).
+    assert tuple(serial.certified) == SAMPLE_CERTIFICATES
+    assert set(CERTIFICATES) - set(SAMPLE_CERTIFICATES) == {"local"}
     f = serial.result.samples.factors
     for i in (0, N - 1):
         s = perturbed(design.system, f[i])
         cert = certify(s, design.params_2d, np.atleast_1d(design.scenario.theta), lmi=True)
-        for name in CERTIFICATES:
+        for name in SAMPLE_CERTIFICATES:
             want = bool(Fitness(certificate=name).certified(cert)[0])
             assert bool(serial.certified[name][i]) == want, name
     frac = serial.fraction_certified()
