@@ -37,7 +37,7 @@ from dualaxis.stability.sector import sector_certificate
 
 H = 1e-3
 LIMIT = 10.0
-PX, PY = PRESETS["paper-xy"]
+PX, PY = PRESETS["paper-xy-rigid"]  # the gains below were tuned on the rigid table
 NONE_PID = (5403.04, 424334.1, 1708.66, 3164.55, 248519.3, 1180.54)
 #: A 2-2-1 network the circle criterion passes (effective gain ~1.8e4 V/m on eps).
 NET = (6199.255, 412053.7, 1328.502, 3521.360, 170402.6, 1362.081,

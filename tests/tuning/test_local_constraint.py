@@ -18,7 +18,7 @@ NONE_PID = np.array([5403.04, 424334.1, 1708.66, 3164.55, 248519.3, 1180.54])
 
 
 def problem(form: str, compensator: str = "pid") -> TuningProblem:
-    prob = TuningProblem.paper(15.0, compensator, platform="paper-xy", form=form)
+    prob = TuningProblem.paper(15.0, compensator, platform="paper-xy-rigid", form=form)
     return replace(prob, fitness=replace(prob.fitness, certificate="local"))
 
 
@@ -77,7 +77,7 @@ def test_an_unknown_certificate_lists_local() -> None:
         FitnessRequest(False, "1.2", "2.0", 5.0, 1e-3, "exactish").build()
 
 
-WEAK = """platform = "paper-xy"
+WEAK = """platform = "paper-xy-rigid"
 sample_time = 1e-3
 
 [controller.x]
