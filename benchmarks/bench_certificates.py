@@ -1,6 +1,6 @@
 """Admissible Koren gain under each certificate, and what it buys on the circle (issue 22).
 
-On ``paper-xy`` (one-sample delay, derivative filter 628 rad/s, 1 kHz) with the PID gains
+On ``paper-xy-rigid`` (one-sample delay, derivative filter 628 rad/s, 1 kHz) with the PID gains
 of ``benchmarks/compare_compensators.py``'s ``none`` design (seed 1, parallel form,
 Kv <= 67 1/s), Koren's PD cross-coupling controller with ``kd_c = 0``: the largest
 ``kp_c`` each certificate admits over every heading of the R = 50 mm circle at 2 m/min,
@@ -43,7 +43,7 @@ def design(kp_c: float | None):
 
     gx, gy = NONE_PID[:3], NONE_PID[3:]
     data: dict = {
-        "platform": "paper-xy",
+        "platform": "paper-xy-rigid",
         "controller": {
             "x": {"kp": gx[0], "ki": gx[1], "kd": gx[2], "form": "parallel"},
             "y": {"kp": gy[0], "ki": gy[1], "kd": gy[2], "form": "parallel"},
@@ -78,7 +78,7 @@ def network(gain: float):
     from dualaxis.io.design import parse_design
 
     data = {
-        "platform": "paper-xy",
+        "platform": "paper-xy-rigid",
         "controller": design_controllers(),
         "compensator": {
             "kind": "neural", "w1": [[gain, 0.0], [0.0, 0.0], [0.0, 0.0]],
@@ -104,7 +104,7 @@ def tunes(repeat: int) -> None:
     from dualaxis.tuning.fitness import Fitness
 
     def run(kind: str, certificate: str) -> tuple[float, int]:
-        prob = TuningProblem.paper(15.0, kind, platform="paper-xy", form="parallel")
+        prob = TuningProblem.paper(15.0, kind, platform="paper-xy-rigid", form="parallel")
         prob = replace(prob, fitness=Fitness(certificate=certificate))
         t0 = time.perf_counter()
         tune(prob, optimizer="ep", seed=0, generations=25, n_parents=100, n_offspring=7)
@@ -152,7 +152,7 @@ def gains() -> None:
         d = design(g)
         return certify(d.system, d.params_2d, theta, margins=False)
 
-    print(f"load average {os.getloadavg()[0]:.2f}; paper-xy, 1 kHz, delay 1 sample")
+    print(f"load average {os.getloadavg()[0]:.2f}; paper-xy-rigid, 1 kHz, delay 1 sample")
     paper = boundary(lambda g: bool(cert(g).paper_certified[0]), 10.0, 1e6, 40)
     loop = boundary(lambda g: bool(cert(g).loop_certified[0]), 10.0, 1e6, 40)
     nodelay = boundary(lambda g: bool(cert(g).coupled_stable[0]), 10.0, 1e7, 40)

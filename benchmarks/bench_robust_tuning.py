@@ -70,7 +70,7 @@ def stats(nominal: float, v: np.ndarray) -> dict:
     }
 
 
-def throughput(problem, m: int = 32, b: int = 13, reps: int = 3) -> dict:
+def throughput(problem, platform: str, m: int = 32, b: int = 13, reps: int = 3) -> dict:
     """Candidate-steps/s of B x M in one call vs B on the nominal machine, circle cw."""
     from dualaxis.machine.uncertainty import PRESET_SETS
     from dualaxis.simulation import simulate_metrics
@@ -83,7 +83,7 @@ def throughput(problem, m: int = 32, b: int = 13, reps: int = 3) -> dict:
         np.random.default_rng(1).uniform(size=(4 * b, problem.bounds.dim))
     )
     x = x[problem.feasible(x)][:b]
-    ms = (problem.system, *PRESET_SETS["paper-xy"].sample(problem.system, m - 1, 5).systems)
+    ms = (problem.system, *PRESET_SETS[platform].sample(problem.system, m - 1, 5).systems)
     steps = r.samples(h)
 
     def best(fn):
@@ -147,6 +147,7 @@ def render(path: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--comps", nargs="+", default=["none", "pid", "neural"])
+    ap.add_argument("--platform", default="paper-xy", help="a realistic preset with a set")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--samples", type=int, default=32)
     ap.add_argument("--objective", default="p90")
@@ -194,15 +195,15 @@ def main() -> None:
 
     for comp in args.comps:
         req = TuneRequest(
-            platform="paper-xy",
+            platform=args.platform,
             compensator=comp,
             contour=ContourRequest(tests=("circle",)),
             search=Search(seed=args.seed),
         )
         p = req.problem()
         if comp == args.comps[0]:
-            print("throughput", throughput(p), flush=True)
-        u = PRESET_SETS["paper-xy"]
+            print("throughput", throughput(p, args.platform), flush=True)
+        u = PRESET_SETS[args.platform]
         rp = replace(
             p,
             robust=RobustObjective(

@@ -1,7 +1,7 @@
 """Koren & Lo's variable-gain CCC against no compensator and Koren's fixed-gain CCC
 (issue 24, item 5), at the same PID and the same coupling gain.
 
-On ``paper-xy`` (realistic drives: +-10 V, 16-bit DAC, one-sample delay, 1 um encoders,
+On ``paper-xy-rigid`` (realistic drives: +-10 V, 16-bit DAC, one-sample delay, 1 um encoders,
 LuGre friction; 1 kHz) at the PID gains of compare_compensators.py's ``none`` design
 (``bench_certificates.NONE_PID``), with the coupling P gain ``kp_c`` (``kd_c = 0``) at
 
@@ -47,7 +47,7 @@ def design(kind: str, gain: float, integral: bool = True, **extra):
     gx, gy = NONE_PID[:3], NONE_PID[3:]
     kx, ky = (gx[1], gy[1]) if integral else (0.0, 0.0)
     data: dict = {
-        "platform": "paper-xy",
+        "platform": "paper-xy-rigid",
         "controller": {
             "x": {"kp": gx[0], "ki": kx, "kd": gx[2], "form": "parallel"},
             "y": {"kp": gy[0], "ki": ky, "kd": gy[2], "form": "parallel"},

@@ -1,6 +1,6 @@
 """What the cross-coupling compensator buys on the realistic table, measured (issue 10, item 6).
 
-On ``paper-xy`` (SI plants, +-10 V, 16-bit DAC, one-sample delay, 1 um encoder, LuGre
+On ``paper-xy-rigid`` (SI plants, +-10 V, 16-bit DAC, one-sample delay, 1 um encoder, LuGre
 friction on both axes, 1 kHz) three designs are tuned on the same ISO 230-4 circular
 test -- R = 50 mm at 2 m/min, clockwise and counter-clockwise, 90 deg over-runs,
 trapezoidal feed at 0.5 m/s^2 -- with the same objective (the worse direction's peak
@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-PLATFORM = "paper-xy"
+PLATFORM = "paper-xy-rigid"
 RADIUS = 0.05  # m
 FEED = 2.0 / 60.0  # m/s
 ACCEL = 0.5  # m/s^2

@@ -1,7 +1,7 @@
 """The target of issue 24 on the realistic table: reversal spikes <= 2 um and circular
 error G <= 3 um on the R = 50 mm circle at 2 m/min, within the drive limit (item 6).
 
-``paper-xy`` (m/V plants, +-10 V, 16-bit DAC, one-sample delay, 1 um encoder, LuGre
+``paper-xy-rigid`` (m/V plants, +-10 V, 16-bit DAC, one-sample delay, 1 um encoder, LuGre
 friction on both axes, 1 kHz), the ISO 230-4 circular test of ``dualaxis contour``
 (cw and ccw, 90 deg over-runs, trapezoidal feed at 0.5 m/s^2), the same objective, box
 and optimiser as ``benchmarks/compare_compensators.py`` (worse direction's peak
@@ -61,7 +61,7 @@ def problem_of(name: str):
     objective = ContourObjective.from_tests(
         ["circle"], feed=FEED, accel=ACCEL, radius=RADIUS, overrun_deg=OVERRUN
     )
-    prob = TuningProblem.paper(15.0, kind, platform="paper-xy", form="parallel")
+    prob = TuningProblem.paper(15.0, kind, platform="paper-xy-rigid", form="parallel")
     system = prob.system.with_elements(_elements(name))
     bounds = contour_bounds(system, duration=prob.scenario.duration, kv_max=67.0)
     return replace(prob, system=system, objective=objective, bounds=bounds)
@@ -176,10 +176,10 @@ def main() -> None:
         prob = problem_of(name)
         x0 = start_point(prob)
         t0 = time.perf_counter()
-        start = circle_figures(prob.design(x0, platform="paper-xy"))
+        start = circle_figures(prob.design(x0, platform="paper-xy-rigid"))
         settings = {"x0": x0, "sigma0": CMAES_WARM_SIGMA, "inject": x0[None, :]}
         res = tune(prob, optimizer="cmaes", seed=args.seed, evaluations=args.evaluations,
-                   platform="paper-xy", settings=settings)  # fmt: skip
+                   platform="paper-xy-rigid", settings=settings)  # fmt: skip
         wall = time.perf_counter() - t0
         figs = circle_figures(res.design)
         out[name] = {

@@ -1,7 +1,7 @@
 """docs/compensators.md's circle/corner comparison re-tuned under every certificate
 (issue 22, item 5).
 
-The designs of ``compare_compensators.py`` (``paper-xy``: +-10 V, 16-bit DAC, one-sample
+The designs of ``compare_compensators.py`` (``paper-xy-rigid``: +-10 V, 16-bit DAC, one-sample
 delay, 1 um encoders, LuGre friction, 1 kHz; tuned on the ISO 230-4 circle R = 50 mm at
 2 m/min, cw and ccw, 90 deg over-runs, 0.5 m/s^2; objective the worse direction's peak
 nearest-point contour error; parallel PID, ``kp`` capped at Kv = 67 1/s) tuned again with
@@ -123,7 +123,7 @@ def run_one(prob, seed: int, evaluations: int, settings: dict | None) -> dict:
     t0 = time.perf_counter()
     try:
         res = tune(prob, optimizer="cmaes", seed=seed, evaluations=evaluations,
-                   platform="paper-xy", settings=settings)  # fmt: skip
+                   platform="paper-xy-rigid", settings=settings)  # fmt: skip
     except DesignError as exc:
         return {"error": str(exc), "wall": time.perf_counter() - t0}
     wall = time.perf_counter() - t0
@@ -162,7 +162,7 @@ def main() -> None:
     base = problem_of("none", "parallel", False, 67.0)
     pid = np.asarray(NONE_PID, dtype=float)
     none = {"params": pid, "certified": True, "wall": math.nan,
-            **figures(base.design(pid, "paper-xy"))}  # fmt: skip
+            **figures(base.design(pid, "paper-xy-rigid"))}  # fmt: skip
     rows = [("none", "—", none)]
     print(f"none: F {1e6 * none['F']:.2f} um, G {1e6 * none['G']:.2f} um, corner "
           f"{1e6 * none['corner']:.1f} um", flush=True)  # fmt: skip

@@ -1,7 +1,7 @@
 """docs/compensators.md's gain scans and circle/corner comparison under every certificate
 (issue 22, item 5).
 
-On ``paper-xy`` (realistic drives: +-10 V, 16-bit DAC, one-sample delay, 1 um encoders,
+On ``paper-xy-rigid`` (realistic drives: +-10 V, 16-bit DAC, one-sample delay, 1 um encoders,
 LuGre friction; 1 kHz) at the PID gains of compare_compensators.py's ``none`` design
 (seed 1), along each compensator's gain -- Koren's P ``kp_c`` (``kd_c = 0``); the network
 with one hidden unit, ``w2_1 = 1 V``, ``w1_11`` = the gain (its small-signal gain in V/m) --
@@ -45,7 +45,7 @@ def design(kind: str, gain: float):
 
     gx, gy = NONE_PID[:3], NONE_PID[3:]
     data: dict = {
-        "platform": "paper-xy",
+        "platform": "paper-xy-rigid",
         "controller": {
             "x": {"kp": gx[0], "ki": gx[1], "kd": gx[2], "form": "parallel"},
             "y": {"kp": gy[0], "ki": gy[1], "kd": gy[2], "form": "parallel"},
