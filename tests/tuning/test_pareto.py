@@ -138,3 +138,26 @@ def test_a_margin_limit_holds_on_every_point():
     assert "margins" in front.constraints
     m = axis_margins(ev.problem.system, front.params)
     assert np.all(m.x.ms <= 1.8) and np.all(m.y.ms <= 1.8)
+
+
+def test_under_a_proof_certificate_every_front_point_is_proven(monkeypatch):
+    """``lmi`` screens the search by the frozen verdict and proves the front: each point
+    left passes the common-Lyapunov LMI on its own; a proof that always fails leaves no
+    front and one clear error."""
+    import dualaxis.tuning.pareto as mod
+    from dualaxis.core.errors import DesignError
+    from dualaxis.stability import certify
+    from dualaxis.tuning.request import FitnessRequest
+
+    fit = FitnessRequest(False, "1.2", "2.0", 5.0, 1e-3, "lmi")
+    req = ParetoRequest(platform="paper-xy-rigid", compensator="pid",
+                        objectives="contour,peak_command", fitness=fit,
+                        **{**SMALL, "pop_size": 4})  # fmt: skip
+    front, ev = req.run()
+    assert front.params.shape[0] >= 1
+    cert = certify(ev.problem.system, front.params, ev.problem.angles, margins=False, lmi=True)
+    assert np.all(cert.lmi_certified)
+    assert front.settings["refused_by_proof"] >= 0
+    monkeypatch.setattr(mod, "prove", lambda *a, **k: False)
+    with pytest.raises(DesignError, match="no point of the front passes the lmi"):
+        req.run()

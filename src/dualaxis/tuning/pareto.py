@@ -41,6 +41,7 @@ from dualaxis.tuning.initial import initial_population
 from dualaxis.tuning.machine_batches import metrics_per_machine
 from dualaxis.tuning.problem import TuningProblem
 from dualaxis.tuning.robust import loop_stable, percentile
+from dualaxis.tuning.screening import LAZY, prove, screen_rows
 
 __all__ = [
     "ALGORITHMS",
@@ -161,8 +162,14 @@ class ParetoObjectives:
             if "certificate" in self.constraints:
                 ok = stable.copy()
                 if system.compensator.n_params and np.any(ok):
-                    cert = certify(system, p[ok], prob.angles, margins=False)
-                    ok[ok] = prob.fitness.certified(cert)
+                    which = prob.fitness.certificate
+                    if which in LAZY:
+                        # A proof costs seconds per candidate: the search keeps its
+                        # necessary screen, and pareto_front proves the final front.
+                        ok[ok] = screen_rows(system, p[ok], prob.angles, which)
+                    else:
+                        cert = certify(system, p[ok], prob.angles, margins=False)
+                        ok[ok] = prob.fitness.certified(cert)
                 g.append(np.where(ok, 0.0, 1.0))
             if "margins" in self.constraints:
                 ok = stable.copy()
@@ -290,9 +297,11 @@ def pareto_front(
         )
     u, f = np.atleast_2d(res.X), np.atleast_2d(res.F)
     order = np.lexsort(f.T[::-1])
+    params, values = external(u[order]), f[order]
+    keep = _proven(evaluator, params)
     return ParetoFront(
-        params=external(u[order]),
-        values=f[order],
+        params=params[keep],
+        values=values[keep],
         objectives=evaluator.objectives,
         constraints=evaluator.constraints,
         history=tuple(history),
@@ -304,8 +313,30 @@ def pareto_front(
             "evaluations": evaluator.evaluations,
             "samples": evaluator.samples if "p90" in evaluator.objectives else 0,
             "sample_seed": evaluator.sample_seed,
+            "refused_by_proof": int(np.count_nonzero(~keep)),
         },
     )
+
+
+def _proven(evaluator: ParetoObjectives, params: np.ndarray) -> np.ndarray:
+    """``(n,)`` bool: the front's points whose certificate proof holds. Under ``lmi``,
+    ``sector`` or ``local`` the search screened candidates by necessary conditions only;
+    each point of the front is proven here (:func:`~.screening.prove`, seconds each), and
+    a refused point leaves the front (a subset of a front is still non-dominated)."""
+    prob, keep = evaluator.problem, np.ones(params.shape[0], dtype=bool)
+    which = prob.fitness.certificate
+    if "certificate" not in evaluator.constraints or which not in LAZY:
+        return keep
+    if not prob.system.compensator.n_params:
+        return keep
+    for i, row in enumerate(params):
+        keep[i] = prove(prob.system, row, which, prob.angles, tests=prob.tests)
+    if not np.any(keep):
+        raise DesignError(
+            f"no point of the front passes the {which} certificate's proof "
+            f"({params.shape[0]} refused): raise --generations, or use --certificate frozen"
+        )
+    return keep
 
 
 def hypervolume(values: np.ndarray, reference: np.ndarray, scale: np.ndarray) -> float:
