@@ -110,6 +110,7 @@ def evaluate(design: DesignArg, json_out: JsonOpt = False) -> None:
                 "overshoot": spec.overshoot,
                 "steady_state_error": spec.steady_state_error,
                 "steady_state_tolerance": spec.tolerance(d.scenario.amplitude),
+                "settling_band": spec.band(d.scenario.targets),
             },
             **{s: {k: bool(v[0]) for k, v in verdicts[s].items()} for s in ("x", "y")},
             "met": bool(verdicts["x"]["met"][0] and verdicts["y"]["met"][0]),

@@ -46,13 +46,20 @@ def beyond(value: float, limit: float, digits: int = 3) -> str:
     return text
 
 
+def _settling_text(spec: Any) -> str:
+    """``"2 % settling"``, or with a least band ``"settling (±max(2 % of the step, 5 um))"``."""
+    if getattr(spec, "settling_band", None) is None:
+        return "2 % settling"
+    return f"settling (±{spec.describe_band()})"
+
+
 def spec_lines(
     system: Any, metrics: Any, verdicts: dict, spec: Any, amplitude: float
 ) -> list[Line]:
     """One line per axis: met, or which criteria fail and by how much."""
     lines: list[Line] = []
     limits = (
-        f"rise < {spec.rise_time:g} s, 2 % settling < {spec.settling_time:g} s, "
+        f"rise < {spec.rise_time:g} s, {_settling_text(spec)} < {spec.settling_time:g} s, "
         f"overshoot < {spec.overshoot:g} %, steady-state error < {spec.describe_tolerance()}"
     )
     for slot in ("x", "y"):
@@ -79,7 +86,7 @@ def spec_lines(
             bad.append(
                 f"settling time {beyond(st, spec.settling_time)} s ≥ {spec.settling_time:g} s"
                 if math.isfinite(st)
-                else "never settles in the ±2 % band"
+                else f"never settles in the ±({spec.describe_band()}) band"
             )
         if not bool(v["overshoot"][0]):
             os_ = float(a.overshoot[0])

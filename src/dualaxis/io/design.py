@@ -36,6 +36,7 @@ A design file fixes one candidate completely::
     # max_ms = 1.6               # max_mt, max_ks (V/m), min_gm, min_pm (deg), min_disk_margin
     # [spec]
     # steady_state_counts = 2    # steady-state tolerance, encoder counts (default: platform's)
+    # settling_band_counts = 5   # least settling half-width, encoder counts (default: platform's)
     # [tuned_on]                 # written by dualaxis tune --test ...: what it was tuned
     #                            # on (kept as it is, informative only)
 
@@ -318,10 +319,11 @@ def parse_design(data: dict, *, base_dir: FilePath | None = None) -> Design:
     margin_limits = None
     if top.has("margins"):
         margin_limits = _parse_margins(top.table("margins"))
-    steady_counts = None
+    steady_counts = band_counts = None
     if top.has("spec"):
         st = top.table("spec")
-        steady_counts = st.number("steady_state_counts", positive=True)
+        steady_counts = st.number("steady_state_counts", None, positive=True)
+        band_counts = st.number("settling_band_counts", None, positive=True)
         st.finish()
     uncertainty = None
     if top.has("uncertainty"):
@@ -362,6 +364,7 @@ def parse_design(data: dict, *, base_dir: FilePath | None = None) -> Design:
         label=label,
         margin_limits=margin_limits,
         steady_state_counts=steady_counts,
+        settling_band_counts=band_counts,
     )
     if uncertainty is not None:
         uncertainty.check_nominal(system)
@@ -544,6 +547,8 @@ def design_to_dict(design: Design) -> dict:
         out["margins"] = dict(design.margin_limits)
     if design.steady_state_counts is not None:
         out["spec"] = {"steady_state_counts": design.steady_state_counts}
+    if design.settling_band_counts is not None:
+        out.setdefault("spec", {})["settling_band_counts"] = design.settling_band_counts
     if design.tuned_on is not None:
         out["tuned_on"] = design.tuned_on
     return out

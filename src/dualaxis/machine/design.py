@@ -57,6 +57,9 @@ class Design:
     #: The steady-state tolerance of its specification in encoder counts, the
     #: ``[spec] steady_state_counts`` key; ``None``: the platform's.
     steady_state_counts: float | None = None
+    #: The least settling half-width of its specification in encoder counts, the
+    #: ``[spec] settling_band_counts`` key; ``None``: the platform's.
+    settling_band_counts: float | None = None
 
     def uncertainty_set(self) -> UncertaintySet:
         """The design's own ``[uncertainty]``, else its platform preset's set."""

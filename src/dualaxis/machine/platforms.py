@@ -69,6 +69,12 @@ FILTER_BELOW_SAMPLING = 10.0
 #: two counts is the smallest band above the quantisation (+-1 count of dither).
 REALISTIC_STEADY_STATE_COUNTS = 2.0
 
+#: The realistic presets' least settling half-width, encoder counts: the band is
+#: ``max(2 % of the step, 5 counts)`` (docs/metrics.md). Below a few counts a quantised
+#: axis that dithers +-1 count and creeps under friction never stays in the band, and
+#: its settling time is the end of the run; 2 % of the 1 mm step (20 counts) stays.
+REALISTIC_SETTLING_BAND_COUNTS = 5.0
+
 
 #: The travel of each axis (m) of ``paper-xy`` and of a design file's own linear axes
 #: unless given. The paper gives none: 0.5 m is an assumption, a small machining
@@ -104,6 +110,8 @@ class Platform:
     travel : how far each axis can move, ``(X, Y)`` in the axis unit (``inf``: unlimited)
     steady_state_counts : the specification's steady-state tolerance in encoder counts
         (``None``: the paper's 0.1 % of the step)
+    settling_band_counts : the least half-width of the specification's settling band in
+        encoder counts (the band is ``max(2 % of the step, this)``; ``None``: 2 %)
     """
 
     name: str
@@ -120,6 +128,7 @@ class Platform:
     ideal: bool = True
     travel: tuple[float, float] = (math.inf, math.inf)
     steady_state_counts: float | None = None
+    settling_band_counts: float | None = None
 
     def controller(self, form: str = "parallel") -> PIDStructure:
         """The default PID structure of both axes in ``form``."""
@@ -226,6 +235,7 @@ def _realistic_flexible(name: str) -> Platform:
         ideal=False,
         travel=(DEFAULT_TRAVEL, DEFAULT_TRAVEL),
         steady_state_counts=REALISTIC_STEADY_STATE_COUNTS,
+        settling_band_counts=REALISTIC_SETTLING_BAND_COUNTS,
     )
 
 
@@ -247,6 +257,7 @@ PLATFORMS: dict[str, Platform] = {
         ideal=False,
         travel=(DEFAULT_TRAVEL, DEFAULT_TRAVEL),
         steady_state_counts=REALISTIC_STEADY_STATE_COUNTS,
+        settling_band_counts=REALISTIC_SETTLING_BAND_COUNTS,
     ),
     # The name the flexible table first shipped under: design files naming it still load.
     "paper-xy-flex": _realistic_flexible("paper-xy-flex"),

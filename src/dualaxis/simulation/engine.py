@@ -78,6 +78,7 @@ def simulate_metrics(
     scheduled_gains: Any = None,
     path: Any = None,
     window: Any = None,
+    band: Any = None,
 ) -> Metrics:
     """Step and contour metrics of ``B`` candidates: the one-pass compiled metrics, or
     ``metrics.response_metrics`` of the reference simulation (``engine="numpy"``, or ``"auto"``
@@ -94,7 +95,8 @@ def simulate_metrics(
     point moves continuously: :mod:`dualaxis.simulation.kernel.path_stage`); the numpy
     engine from the stored positions with :meth:`dualaxis.references.paths.Path.signed_distance`
     (the global nearest point). Without ``targets`` a path run has no step metrics
-    (targets ``(0, 0)``) unless the scenario is a step.
+    (targets ``(0, 0)``) unless the scenario is a step. ``band``: the settling band's
+    half-width, m (one number or ``(x, y)``; ``None``: 2 % of each target).
     """
     if resolve_engine(system, engine) == "kernel":
         return metrics_compiled(
@@ -105,15 +107,16 @@ def simulate_metrics(
             scheduled_gains=scheduled_gains,
             path=path,
             window=window,
+            band=band,
         )
     result = simulate_reference(system, params, scenario, scheduled_gains=scheduled_gains)
     if path is None:
         if window is not None:
             raise DesignError("a path window needs a path")
-        return response_metrics(result, step_targets(scenario, targets))
+        return response_metrics(result, step_targets(scenario, targets), band)
     if targets is None and not isinstance(scenario, StepScenario):
         targets = (0.0, 0.0)
-    m = response_metrics(result, step_targets(scenario, targets))
+    m = response_metrics(result, step_targets(scenario, targets), band)
     w = path_window(window, result.t.size)
     if not hasattr(path, "signed_distance"):
         raise DesignError(f"path must be a dualaxis.references.paths.Path, got {path!r}")

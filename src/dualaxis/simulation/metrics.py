@@ -45,6 +45,7 @@ Contour and coupling metrics
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -73,16 +74,19 @@ def _trapezoid(y: Any, x: Any, axis: int = -1) -> Any:
 
 
 __all__ = [
+    "SETTLING_FRACTION",
     "STEP_INFO_KEYS",
     "AxisMetrics",
     "Metrics",
     "PathContour",
     "axis_step_metrics",
+    "band_fraction",
     "contour_stats",
     "cross_covariance",
     "drive_effort",
     "path_contour_stats",
     "response_metrics",
+    "split_band",
     "step_info",
 ]
 
@@ -160,7 +164,8 @@ def step_info(
     yfinal
         Commanded final value, a scalar or ``(B,)``, same unit as ``y``.
     settling_threshold
-        Half-width of the settling band as a fraction of ``yfinal`` (0.02 = 2 %).
+        Half-width of the settling band as a fraction of ``yfinal`` (0.02 = 2 %; above 1
+        for a band wider than the step).
     rise_limits
         Fractions of ``yfinal`` between which the rise time is measured.
 
@@ -176,8 +181,10 @@ def step_info(
     if not (0.0 <= lo < hi <= 1.0):
         raise DesignError(f"rise_limits must satisfy 0 <= low < high <= 1, got {rise_limits!r}")
     thr = float(settling_threshold)
-    if not (0.0 < thr < 1.0):
-        raise DesignError(f"settling_threshold must be in (0, 1), got {settling_threshold!r}")
+    if not (0.0 < thr < math.inf):
+        raise DesignError(
+            f"settling_threshold must be a positive fraction, got {settling_threshold!r}"
+        )
     yf_arr = np.asarray(yfinal, dtype=float)
     y_arr = np.asarray(y, dtype=float)
     t, lead, (Y,) = _signals(t, y_arr)
@@ -276,7 +283,39 @@ class AxisMetrics:
         return out
 
 
-def axis_step_metrics(t, y, target) -> AxisMetrics:
+#: The default settling band: 2 % of the target (the paper's, python-control's).
+SETTLING_FRACTION = 0.02
+
+
+def split_band(band: Any) -> tuple[float | None, float | None]:
+    """``(x, y)`` settling half-widths (m, or ``None``: 2 %) from one number, a pair or
+    ``None``."""
+    if band is None:
+        return None, None
+    if isinstance(band, tuple | list):
+        if len(band) != 2:
+            raise DesignError(f"settling band must be one number or (x, y) in m, got {band!r}")
+        return (
+            None if band[0] is None else float(band[0]),
+            None if band[1] is None else float(band[1]),
+        )
+    return float(band), float(band)
+
+
+def band_fraction(target: float, band: float | None) -> float:
+    """The settling band's half-width as a fraction of ``target``: ``band / |target|``
+    (``band`` in m), or 2 % where ``band`` is ``None`` or the axis is uncommanded
+    (``target`` 0, no settling time)."""
+    if band is None or target == 0.0:
+        return SETTLING_FRACTION
+    b = float(band)
+    if not (math.isfinite(b) and b > 0.0):
+        raise DesignError(f"settling band must be a positive length in m, got {band!r}")
+    # A band wider than the step is a fraction above 1: settled wherever it stays within.
+    return b / abs(float(target))
+
+
+def axis_step_metrics(t, y, target, band: float | None = None) -> AxisMetrics:
     """Step metrics of one axis toward ``target``.
 
     Parameters
@@ -288,6 +327,9 @@ def axis_step_metrics(t, y, target) -> AxisMetrics:
     target
         Commanded final position, m: a scalar or ``(B,)``. Exactly 0 marks an axis the
         move does not command (see the module docstring).
+    band
+        Half-width of the settling band, m; ``None``: 2 % of the target
+        (:func:`band_fraction`).
     """
     y2 = np.asarray(y, dtype=float)
     if y2.ndim == 1:
@@ -297,7 +339,14 @@ def axis_step_metrics(t, y, target) -> AxisMetrics:
     tgt = np.broadcast_to(np.asarray(target, dtype=float), y2.shape[:1])
     if not np.all(np.isfinite(tgt)):
         raise DesignError("axis target must be finite")
-    info = step_info(t, y2, tgt)  # NaN rise/settling/overshoot where tgt == 0
+    thr = SETTLING_FRACTION
+    if band is not None:
+        fracs = {band_fraction(float(v), band) for v in np.unique(tgt)}
+        if len(fracs) > 1:
+            raise DesignError("a settling band in m needs one target per axis")
+        thr = fracs.pop()
+    # NaN rise/settling/overshoot where tgt == 0
+    info = step_info(t, y2, tgt, settling_threshold=thr)
     return AxisMetrics(
         rise_time=info["RiseTime"],
         settling_time=info["SettlingTime"],
@@ -486,7 +535,7 @@ class Metrics:
         }
 
 
-def response_metrics(result, targets: tuple[float, float]) -> Metrics:
+def response_metrics(result, targets: tuple[float, float], band: Any = None) -> Metrics:
     """Metrics of a :class:`~dualaxis.simulation.SimulationResult` of a step move.
 
     Parameters
@@ -496,11 +545,15 @@ def response_metrics(result, targets: tuple[float, float]) -> Metrics:
     targets
         Commanded final positions ``(x, y)`` in m, as :attr:`StepScenario.targets`;
         an exact 0 marks an uncommanded axis.
+    band
+        Half-width of the settling band, m: one number or ``(x, y)``; ``None``: 2 % of
+        each target.
     """
     tx, ty = targets
+    bx, by = split_band(band)
     return Metrics(
-        x=axis_step_metrics(result.t, result.x, tx),
-        y=axis_step_metrics(result.t, result.y, ty),
+        x=axis_step_metrics(result.t, result.x, tx, bx),
+        y=axis_step_metrics(result.t, result.y, ty, by),
         cross_covariance=np.atleast_1d(cross_covariance(result.t, result.x, result.y)),
         contour={
             k: np.atleast_1d(v) for k, v in contour_stats(result.t, result.contour_error).items()

@@ -295,18 +295,22 @@ def evaluate(design: Design) -> Evaluation:
         dist = path.distance(result.x[0], result.y[0])
         stats = contour_stats(result.t, dist)  # same definitions as the Eq. 1 statistics
         true_error = {k: float(stats[k]) for k in ("max", "rms", "iae")}
-    metrics = response_metrics(result, targets)
+    band = design_specification(design).band(targets)
+    metrics = response_metrics(result, targets, band)
     margins = axis_margins(system, design.params_2d)
     return Evaluation(design, result, metrics, certificate, true_error, margins)
 
 
 def design_specification(design: Design) -> Specification:
     """The step specification a design is judged by: ``dualaxis tune``'s default, with the
-    steady-state tolerance of its ``[spec]`` or its platform preset (encoder counts on a
-    realistic platform; :func:`~dualaxis.tuning.fitness.platform_specification`)."""
+    steady-state tolerance and least settling band of its ``[spec]`` or its platform
+    preset (encoder counts on a realistic platform;
+    :func:`~dualaxis.tuning.fitness.platform_specification`)."""
     from dualaxis.machine.platforms import get_platform
 
-    counts = design.steady_state_counts
-    if counts is None and design.platform is not None:
-        counts = get_platform(design.platform).steady_state_counts
-    return platform_specification(Specification(), design.system, counts)
+    counts, band = design.steady_state_counts, design.settling_band_counts
+    if design.platform is not None:
+        plat = get_platform(design.platform)
+        counts = plat.steady_state_counts if counts is None else counts
+        band = plat.settling_band_counts if band is None else band
+    return platform_specification(Specification(), design.system, counts, band)

@@ -50,7 +50,7 @@ from dualaxis.core.errors import DesignError
 from dualaxis.machine.system import DualAxisSystem
 from dualaxis.references.scenarios import StepScenario
 from dualaxis.simulation import simulate_metrics
-from dualaxis.simulation.metrics import Metrics, PathContour
+from dualaxis.simulation.metrics import SETTLING_FRACTION, Metrics, PathContour
 from dualaxis.stability import certify, nominal_stable
 
 __all__ = [
@@ -87,6 +87,11 @@ class Specification:
         The same tolerance as an absolute error in the axis unit (m), replacing the
         fraction: a realistic platform's is a few encoder counts
         (:func:`platform_specification`); ``None``: the fraction.
+    settling_band
+        The least half-width of the settling band, m: the band of an axis is
+        ``max(2 % of its target, settling_band)`` (:meth:`band`), so that it lies above a
+        quantised axis's dither; a realistic platform's is a few encoder counts
+        (:func:`platform_specification`); ``None``: 2 % of the target (the paper's).
     """
 
     rise_time: float = 1.2
@@ -94,6 +99,22 @@ class Specification:
     overshoot: float = 5.0
     steady_state_error: float = 1e-3
     steady_state_tolerance: float | None = None
+    settling_band: float | None = None
+
+    def band(self, targets: tuple[float, float]) -> tuple[float, float] | None:
+        """Half-widths of the settling bands of a move to ``targets`` (m, per axis):
+        ``max(2 % of |target|, settling_band)``; ``None``: 2 % (the metrics' default)."""
+        if self.settling_band is None:
+            return None
+        fx, fy = (SETTLING_FRACTION * abs(float(v)) for v in targets)
+        return (max(fx, self.settling_band), max(fy, self.settling_band))
+
+    def describe_band(self) -> str:
+        """``"2 % of the step"`` or ``"2 % of the step, at least 5 um"``."""
+        text = f"{100 * SETTLING_FRACTION:g} % of the step"
+        if self.settling_band is not None:
+            text += f", at least {self.settling_band * 1e6:.4g} um"
+        return text
 
     def tolerance(self, amplitude: float) -> float:
         """The steady-state tolerance (axis unit) on a step of ``amplitude``."""
@@ -109,7 +130,7 @@ class Specification:
 
     def __post_init__(self) -> None:
         for name, v in asdict(self).items():
-            if name == "steady_state_tolerance" and v is None:
+            if name in ("steady_state_tolerance", "settling_band") and v is None:
                 continue
             if isinstance(v, bool) or not isinstance(v, int | float) or not (v > 0):
                 raise DesignError(f"specification {name} must be a positive number, got {v!r}")
@@ -354,7 +375,8 @@ def _evaluate(system, p, scenario, fit, engine, with_certificate, nominal) -> Fi
             stable = np.asarray(nominal, bool)
         else:
             stable = np.all(nominal_stable(system, p), axis=1)
-    m = simulate_metrics(system, p, scenario, engine=engine)
+    band = fit.spec.band(scenario.targets)
+    m = simulate_metrics(system, p, scenario, engine=engine, band=band)
     own = {
         name: getattr(
             simulate_metrics(
@@ -385,17 +407,22 @@ def _evaluate(system, p, scenario, fit, engine, with_certificate, nominal) -> Fi
     )
 
 
-def platform_specification(spec: Specification, system, counts: float | None) -> Specification:
+def platform_specification(
+    spec: Specification, system, counts: float | None, band_counts: float | None = None
+) -> Specification:
     """``spec`` with its steady-state tolerance set to ``counts`` encoder counts of
-    ``system``'s coarser encoder (m); ``spec`` itself when ``counts`` is ``None`` or the
-    drives have no encoder (an ideal sensor: the fraction of the step stays)."""
-    if counts is None:
-        return spec
+    ``system``'s coarser encoder (m) and its settling band's least half-width to
+    ``band_counts`` of them; each left as it is when ``None`` or when the drives have no
+    encoder (an ideal sensor: the fractions of the step stay)."""
     res = [d.encoder_resolution for d in (system.drive_x, system.drive_y)]
     res = [r for r in res if r]
     if not res:
         return spec
-    return replace(spec, steady_state_tolerance=float(counts) * max(res))
+    if counts is not None:
+        spec = replace(spec, steady_state_tolerance=float(counts) * max(res))
+    if band_counts is not None:
+        spec = replace(spec, settling_band=float(band_counts) * max(res))
+    return spec
 
 
 def step_exponent(

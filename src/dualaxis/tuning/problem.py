@@ -174,7 +174,9 @@ class TuningProblem:
             fitness=fitness
             if fitness is not None
             else Fitness(
-                spec=platform_specification(Specification(), system, plat.steady_state_counts)
+                spec=platform_specification(
+                    Specification(), system, plat.steady_state_counts, plat.settling_band_counts
+                )
             ),
         )
 
@@ -265,7 +267,8 @@ class TuningProblem:
             figures = obj.measure(self.system, p, self.engine)
             j = obj.cost(figures)
             sc = self.scenario
-            m = simulate_metrics(self.system, p, sc, engine=self.engine)
+            band = fit.spec.band(sc.targets)
+            m = simulate_metrics(self.system, p, sc, engine=self.engine, band=band)
             violation = (
                 step_violation(m, fit.spec, sc.amplitude, sc.duration)
                 if obj.step_constraints

@@ -343,8 +343,11 @@ class TuneRequest:
                 "--baseline compares with the uncompensated design: choose --compensator pid or neural"
             )
         counts = self._steady_state_counts()
-        if counts is not None and self.fitness.steady_state_error is None:
-            spec = platform_specification(problem.fitness.spec, problem.system, counts)
+        if self.fitness.steady_state_error is not None:
+            counts = None
+        band = self._settling_band_counts()
+        if counts is not None or band is not None:
+            spec = platform_specification(problem.fitness.spec, problem.system, counts, band)
             problem = replace(problem, fitness=replace(problem.fitness, spec=spec))
         limits = self.margin_limits()
         if limits.active:
@@ -366,6 +369,16 @@ class TuneRequest:
             name = self.design.platform
             return None if name is None else get_platform(name).steady_state_counts
         return get_platform(self.platform).steady_state_counts
+
+    def _settling_band_counts(self) -> float | None:
+        """The least settling half-width in encoder counts: the design's ``[spec]``, else
+        its (or the request's) platform preset's; ``None``: 2 % of the step."""
+        if self.design is not None:
+            if self.design.settling_band_counts is not None:
+                return self.design.settling_band_counts
+            name = self.design.platform
+            return None if name is None else get_platform(name).settling_band_counts
+        return get_platform(self.platform).settling_band_counts
 
     def margin_limits(self) -> MarginLimits:
         """The margin constraints: the design file's ``[margins]``, with the options'
@@ -489,15 +502,17 @@ class ScheduleRequest:
 
     def built_fitness(self) -> Fitness:
         """The fitness, with the platform's steady-state tolerance in encoder counts
-        unless ``--spec-steady-state-error`` gave a fraction."""
+        unless ``--spec-steady-state-error`` gave a fraction, and its least settling band."""
         fit = self.fitness.build()
         plat = get_platform(self.platform)
-        if self.fitness.steady_state_error is not None or plat.steady_state_counts is None:
-            return fit
         res = [d.encoder_resolution for d in (plat.drive_x, plat.drive_y) if d.encoder_resolution]
         if not res:
             return fit
-        spec = replace(fit.spec, steady_state_tolerance=plat.steady_state_counts * max(res))
+        spec = fit.spec
+        if self.fitness.steady_state_error is None and plat.steady_state_counts is not None:
+            spec = replace(spec, steady_state_tolerance=plat.steady_state_counts * max(res))
+        if plat.settling_band_counts is not None:
+            spec = replace(spec, settling_band=plat.settling_band_counts * max(res))
         return replace(fit, spec=spec)
 
     def run(self, progress: Any = None, on_evaluations: Any = None) -> Any:

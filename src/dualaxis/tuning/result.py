@@ -180,6 +180,7 @@ class TuneResult:
                     "settling_time": self.problem.fitness.spec.settling_time,
                     "overshoot": self.problem.fitness.spec.overshoot,
                     "steady_state_error": self.problem.fitness.spec.steady_state_error,
+                    "settling_band": self.problem.fitness.spec.band(self.problem.scenario.targets),
                 },
                 "x": {k: bool(v[0]) for k, v in ev.verdicts["x"].items()},
                 "y": {k: bool(v[0]) for k, v in ev.verdicts["y"].items()},

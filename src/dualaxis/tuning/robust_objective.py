@@ -302,7 +302,7 @@ class RobustObjective:
         (or ``None``) and path figures (or ``None``)."""
         h = float(machines[0].sample_time)
         if contour is None:
-            runs = metrics_on_machines(machines, p, scenario)
+            runs = metrics_on_machines(machines, p, scenario, band=fit.spec.band(scenario.targets))
             own: list[dict] = [{} for _ in machines]
             for name, angle in fit.own_steps(scenario).items():
                 if np.all(getattr(runs[0], name).commanded):
@@ -323,7 +323,9 @@ class RobustObjective:
                 per[i][r.label] = mm.path
         costs = np.vstack([contour.cost(f) for f in per])
         step = (
-            metrics_on_machines(machines[:1], p, scenario)[0] if contour.step_constraints else None
+            metrics_on_machines(machines[:1], p, scenario, band=fit.spec.band(scenario.targets))[0]
+            if contour.step_constraints
+            else None
         )
         return costs, step, per[0]
 

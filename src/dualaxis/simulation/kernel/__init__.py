@@ -49,7 +49,7 @@ from dualaxis.references.paths.polyline import Polyline
 from dualaxis.references.scenarios import Reference, StepScenario
 from dualaxis.simulation.kernel.build import kernel_for
 from dualaxis.simulation.kernel.layout import LANES, MAX_BLOCK, METRICS, SERIES
-from dualaxis.simulation.kernel.metrics_pass import N_RAW, metrics_from_raw
+from dualaxis.simulation.kernel.metrics_pass import N_RAW, kernel_targets, metrics_from_raw
 from dualaxis.simulation.kernel.path_stage import (
     N_PATH,
     P_IAE,
@@ -320,7 +320,7 @@ def simulate_compiled(
     ref, kernel, args = _pack(system, params, scenario, scheduled_gains)
     nb, nk = _candidates(args), ref.t.size
     out = np.empty((8, nb, nk))
-    _launch(kernel, args, SERIES, np.zeros(2), out, np.empty((1, N_RAW)))
+    _launch(kernel, args, SERIES, np.zeros(4), out, np.empty((1, N_RAW)))
     return SimulationResult(
         t=ref.t,
         reference=ref,
@@ -507,6 +507,7 @@ def metrics_compiled(
     path: Path | None = None,
     window: Any = None,
     tolerance: float = TOLERANCE,
+    band: Any = None,
 ) -> Metrics:
     """Step and contour metrics of ``B`` candidates without storing the time series.
 
@@ -535,18 +536,23 @@ def metrics_compiled(
         outside: :meth:`~dualaxis.references.paths.PathScenario.window`); default all 1.
     tolerance
         With ``path``: the chord tolerance of its polyline, m (1 nm).
+    band
+        Half-width of the settling band, m: one number or ``(x, y)``; ``None``: 2 % of
+        each target (:func:`dualaxis.simulation.metrics.axis_step_metrics`).
     """
     tgt = metrics_targets(scenario, targets, path, window)
     ref, kernel, args = _pack(system, params, scenario, scheduled_gains)
     nb = _candidates(args)
     raw = np.full((nb, N_RAW), np.nan)
     if path is None:
-        _launch(kernel, args, METRICS, _f64(tgt), np.empty((8, 1, 1)), raw)
+        _launch(kernel, args, METRICS, kernel_targets(tgt, band), np.empty((8, 1, 1)), raw)
         return metrics_from_raw(raw, ref.t, tgt)
     poly = polyline_of(path, tolerance)
     w = path_window(window, ref.t.size)
     path_args = _pack_path(poly, ref, scenario, float(system.sample_time), w)
     praw = np.full((nb, N_PATH), np.nan)
-    _launch(kernel, args, METRICS, _f64(tgt), np.empty((8, 1, 1)), raw, path_args, praw)
+    _launch(
+        kernel, args, METRICS, kernel_targets(tgt, band), np.empty((8, 1, 1)), raw, path_args, praw
+    )
     m = metrics_from_raw(raw, ref.t, tgt)
     return m.with_path(path_contour(praw, path_args[1]))

@@ -113,6 +113,7 @@ def block(i0, i1, m, plant, control, reference, drives, path, mode, targets, out
     n = n_out + LANES - rem if n_out > LANES and rem >= 2 else n_out
     nk = t.size
     tx, ty = targets[0], targets[1]
+    band_x, band_y = targets[2], targets[3]  # settling bands, fractions of tx, ty
     metrics = mode == METRICS
     do_x = metrics and tx != 0.0 and math.isfinite(tx)
     do_y = metrics and ty != 0.0 and math.isfinite(ty)
@@ -209,7 +210,7 @@ def block(i0, i1, m, plant, control, reference, drives, path, mode, targets, out
     )
     pl = (ax, bx, cx, ay, by, cy, sx, sy, tmp, fric_x, fric_y)
     fr = (mech_x, mech_y, vx, vy, zx, zy, fpx, fpy)
-    met = (ma, acc, tw, tx, ty, do_x, do_y)
+    met = (ma, acc, tw, tx, ty, do_x, do_y, band_x, band_y)
     # The time loops are compiled without numba's reference counting (``_nrt=False``):
     # every array they use is owned here, alive until this function returns.
     if tracing:
@@ -218,7 +219,7 @@ def block(i0, i1, m, plant, control, reference, drives, path, mode, targets, out
     else:
         _time_loop(i0, n, n_out, nk, metrics, ref, ctl, sig, drv, pl, fr, met, out)
     if metrics:
-        metrics_finish(ma, acc, t, i0, n_out, raw)
+        metrics_finish(ma, acc, t, i0, n_out, raw, band_x, band_y)
     if tracing:
         path_finish(pacc, i0, n_out, praw)
 
@@ -300,13 +301,15 @@ def _time_loop(i0, n, n_out, nk, metrics, ref, ctl, sig, drv, pl, fr, met, out):
     558 ns for 16, 1872 -> 1837 ns for 64 (paper-xy-ideal, neural)."""
     t = ref[0]
     yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y, dx, dy = sig
-    ma, acc, tw, tx, ty, do_x, do_y = met
+    ma, acc, tw, tx, ty, do_x, do_y, band_x, band_y = met
     for k in range(nk):
         tk = t[k]
         tkm1 = t[k - 1] if k > 0 else tk
         _controls(k, n, ref, ctl, sig, drv, pl)
         if metrics:
-            metrics_step(ma, acc, k, nk, tk, tkm1, tw[k], yx, yy, teps, tx, ty, do_x, do_y, n)
+            metrics_step(
+                ma, acc, k, nk, tk, tkm1, tw[k], yx, yy, teps, tx, ty, do_x, do_y, n, band_x, band_y
+            )  # fmt: skip
         else:
             record_series(out, i0, k, yx, yy, tex, tey, teps, ux, uy, d, n_out)
         _plants(k, n, ref, sig, pl, fr)
@@ -320,13 +323,15 @@ def _time_loop_traced(n, nk, ref, ctl, sig, drv, pl, fr, met, trc):
     are the same two halves, :func:`_controls` and :func:`_plants`."""
     t = ref[0]
     yx, yy, ex, ey, eps, d, ux, uy, mx, my, tex, tey, teps, in_x, in_y, dx, dy = sig
-    ma, acc, tw, tx, ty, do_x, do_y = met
+    ma, acc, tw, tx, ty, do_x, do_y, band_x, band_y = met
     pseg, closed, cap, pidx, pacc, pwin = trc
     for k in range(nk):
         tk = t[k]
         tkm1 = t[k - 1] if k > 0 else tk
         _controls(k, n, ref, ctl, sig, drv, pl)
-        metrics_step(ma, acc, k, nk, tk, tkm1, tw[k], yx, yy, teps, tx, ty, do_x, do_y, n)
+        metrics_step(
+            ma, acc, k, nk, tk, tkm1, tw[k], yx, yy, teps, tx, ty, do_x, do_y, n, band_x, band_y
+        )  # fmt: skip
         path_step(pseg, closed, cap, pidx, pacc, yx, yy, tk, pwin[0, k], pwin[1, k], n)
         _plants(k, n, ref, sig, pl, fr)
 

@@ -22,7 +22,6 @@ from dualaxis.machine.system import DualAxisSystem
 from dualaxis.references.paths import Path
 from dualaxis.simulation.kernel import (
     TOLERANCE,
-    _f64,
     _launch,
     _pack,
     _pack_path,
@@ -34,7 +33,7 @@ from dualaxis.simulation.kernel import (
     stack_machines,
 )
 from dualaxis.simulation.kernel.layout import METRICS
-from dualaxis.simulation.kernel.metrics_pass import N_RAW, metrics_from_raw
+from dualaxis.simulation.kernel.metrics_pass import N_RAW, kernel_targets, metrics_from_raw
 from dualaxis.simulation.kernel.path_stage import N_PATH
 from dualaxis.simulation.metrics import Metrics
 
@@ -68,6 +67,7 @@ def metrics_on_machines(
     path: Path | None = None,
     window: Any = None,
     tolerance: float = TOLERANCE,
+    band: Any = None,
 ) -> list[Metrics]:
     """The metrics of ``B`` candidates on each of ``M`` machines, in one kernel call.
 
@@ -77,7 +77,7 @@ def metrics_on_machines(
         ``M`` machines of one structure (compensator, controllers, sample time, plant
         orders, which axes have friction); their plants, friction and drives may differ
         (an :class:`~dualaxis.machine.uncertainty.UncertaintySet`'s samples).
-    params, scenario, targets, path, window, tolerance
+    params, scenario, targets, path, window, tolerance, band
         As for :func:`dualaxis.simulation.kernel.metrics_compiled`.
 
     Returns
@@ -109,13 +109,13 @@ def metrics_on_machines(
     raw = np.full((m * nb, N_RAW), np.nan)
     dummy = np.empty((8, 1, 1))
     if path is None:
-        _launch(kernel, args, METRICS, _f64(tgt), dummy, raw, group=nb)
+        _launch(kernel, args, METRICS, kernel_targets(tgt, band), dummy, raw, group=nb)
         return [metrics_from_raw(raw[i * nb : (i + 1) * nb], ref.t, tgt) for i in range(m)]
     poly = polyline_of(path, tolerance)
     w = path_window(window, ref.t.size)
     path_args = _pack_path(poly, ref, scenario, float(machines[0].sample_time), w)
     praw = np.full((m * nb, N_PATH), np.nan)
-    _launch(kernel, args, METRICS, _f64(tgt), dummy, raw, path_args, praw, group=nb)
+    _launch(kernel, args, METRICS, kernel_targets(tgt, band), dummy, raw, path_args, praw, group=nb)
     out = []
     for i in range(m):
         rows = slice(i * nb, (i + 1) * nb)

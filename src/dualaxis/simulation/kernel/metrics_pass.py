@@ -2,7 +2,8 @@
 
 Instead of storing time series, the metrics pass keeps, per candidate, what
 :func:`dualaxis.simulation.metrics.response_metrics` would compute from them: the first 10 % / 90 %
-crossings and the last exit from the 2 % band (interpolated as
+crossings and the last exit from the settling band (2 % of the target unless a
+half-width in m is given: :func:`kernel_targets`; interpolated as
 :func:`dualaxis.simulation.metrics.step_info`), the peaks with NaN as sticky as ``np.max``, and the
 trapezoid integrals of the outputs, of ``x y`` and of the contour error. Memory is
 independent of the duration. :func:`metrics_from_raw` assembles the
@@ -12,13 +13,22 @@ independent of the duration. :func:`metrics_from_raw` assembles the
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
 
-from dualaxis.simulation.metrics import AxisMetrics, Metrics
+from dualaxis.simulation.metrics import AxisMetrics, Metrics, band_fraction, split_band
 
-__all__ = ["N_RAW", "metrics_finish", "metrics_from_raw", "metrics_init", "metrics_step"]
+__all__ = [
+    "N_RAW",
+    "band_fractions",
+    "kernel_targets",
+    "metrics_finish",
+    "metrics_from_raw",
+    "metrics_init",
+    "metrics_step",
+]
 
 # Layout of one candidate's row of raw metrics: per axis (offset 0 for x, _AXIS_N for
 # y) the fields below, then the integrals.
@@ -28,7 +38,9 @@ _INT_X, _INT_Y, _INT_XY, _EMAX, _INT_E2, _IAE = range(2 * _AXIS_N, 2 * _AXIS_N +
 N_RAW = 2 * _AXIS_N + 6
 
 # Settings of the metrics pass, as in dualaxis.simulation.metrics.step_info's defaults.
-_RISE_LO, _RISE_HI, _BAND = 0.1, 0.9, 0.02
+# The settling band is not among them: its half-width per axis, as a fraction of the
+# target, comes in at run time (``targets[2:4]``, :func:`band_fractions`).
+_RISE_LO, _RISE_HI = 0.1, 0.9
 
 # Rows of the per-axis step-metric state ``ma[axis]``: ``r`` of the current and the
 # previous sample alternate between ``_M_R0`` and ``_M_R0 + 1``; ``_M_PENDING`` (column
@@ -57,13 +69,14 @@ def _crossing(k, level, r0, r1, t0, t1):
 
 
 @_jit
-def _settling(t0, t_last, t_next, last, final, d0, d1):
-    """Settling time from the last exit from the band (``metrics.step_info``)."""
+def _settling(t0, t_last, t_next, last, final, d0, d1, band):
+    """Settling time from the last exit from the band of half-width ``band`` (a fraction
+    of the target; ``metrics.step_info``)."""
     if last < 0:
         return t0
     if last == final:
         return np.inf
-    frac = (d0 - np.sign(d0) * _BAND) / (d0 - d1)
+    frac = (d0 - np.sign(d0) * band) / (d0 - d1)
     return t_last + frac * (t_next - t_last)
 
 
@@ -86,14 +99,16 @@ def metrics_init(n):
 
 
 @_inline
-def metrics_step(ma, acc, k, nk, tk, tkm1, wt, yx, yy, eps, tx, ty, do_x, do_y, n):
-    """Accumulate sample ``k`` (time ``tk``, trapezoid weight ``wt``) of the block."""
+def metrics_step(ma, acc, k, nk, tk, tkm1, wt, yx, yy, eps, tx, ty, do_x, do_y, n, bx, by):
+    """Accumulate sample ``k`` (time ``tk``, trapezoid weight ``wt``) of the block;
+    ``bx``, ``by``: the settling bands' half-widths as fractions of the targets."""
     kf = float(k)
     for a in range(2):
         if not (do_x if a == 0 else do_y):
             continue
         tg = tx if a == 0 else ty
         ya = yx if a == 0 else yy
+        band = bx if a == 0 else by
         # r of this sample and of the previous one alternate between two rows.
         rcur = ma[a, _M_R0 + (k & 1)]
         rold = ma[a, _M_R0 + 1 - (k & 1)]
@@ -101,14 +116,14 @@ def metrics_step(ma, acc, k, nk, tk, tkm1, wt, yx, yy, eps, tx, ty, do_x, do_y, 
         dlast, dnext = ma[a, _M_DLAST], ma[a, _M_DNEXT]
         for j in range(n):
             # r = y / yfinal as metrics.step_info; its running maximum (from -inf, with
-            # a sticky NaN as np.max); the last exit from the band |r - 1| < 2 % (NaN
+            # a sticky NaN as np.max); the last exit from the band |r - 1| < band (NaN
             # counts as outside). Selects, not branches: this pass vectorises.
             r = ya[j] / tg
             rcur[j] = r
             rm = rmax[j]
             rmax[j] = r if (rm == rm) & (not (r <= rm)) else rm
             dev = r - 1.0
-            outside = not (abs(dev) < _BAND)
+            outside = not (abs(dev) < band)
             lj = last[j]
             last[j] = kf if outside else lj
             dlast[j] = dev if outside else dlast[j]
@@ -155,8 +170,9 @@ def metrics_step(ma, acc, k, nk, tk, tkm1, wt, yx, yy, eps, tx, ty, do_x, do_y, 
 
 
 @_inline
-def metrics_finish(ma, acc, t, i0, n, raw):
-    """Write the block's raw metrics into ``raw[i0 : i0 + n]``."""
+def metrics_finish(ma, acc, t, i0, n, raw, bx, by):
+    """Write the block's raw metrics into ``raw[i0 : i0 + n]`` (``bx``, ``by`` as for
+    :func:`metrics_step`)."""
     nk = t.size
     for j in range(n):
         i = i0 + j
@@ -167,8 +183,10 @@ def metrics_finish(ma, acc, t, i0, n, raw):
             raw[i, o + _RMAX] = ma[a, _M_RMAX, j]
             last = int(ma[a, _M_LAST, j])
             nxt = min(last + 1, nk - 1)
+            d0, d1 = ma[a, _M_DLAST, j], ma[a, _M_DNEXT, j]
+            band = bx if a == 0 else by
             raw[i, o + _SETTLE] = _settling(
-                t[0], t[max(last, 0)], t[nxt], last, nk - 1, ma[a, _M_DLAST, j], ma[a, _M_DNEXT, j]
+                t[0], t[max(last, 0)], t[nxt], last, nk - 1, d0, d1, band
             )
         raw[i, _PEAK] = acc[_PKX, j]
         raw[i, _PEAK_T] = acc[_PKX_T, j]
@@ -221,6 +239,21 @@ def metrics_from_raw(raw: np.ndarray, t: np.ndarray, targets: tuple[float, float
             "iae": raw[:, _IAE].copy(),
         },
     )
+
+
+def band_fractions(targets: tuple[float, float], band: Any = None) -> tuple[float, float]:
+    """The settling bands' half-widths as fractions of the targets, as the kernel takes
+    them: ``band`` (m, one number or ``(x, y)``) divided by ``|target|``; ``None``: the
+    paper's 2 % (:data:`~dualaxis.simulation.metrics.SETTLING_FRACTION`). An uncommanded axis (target 0) gets 2 % (unused).
+    """
+    return tuple(  # type: ignore[return-value]
+        band_fraction(tg, b) for tg, b in zip(targets, split_band(band), strict=True)
+    )
+
+
+def kernel_targets(targets: tuple[float, float], band: Any = None) -> np.ndarray:
+    """The kernel's ``targets`` argument: ``[tx, ty, band_x, band_y]`` (m, m, fractions)."""
+    return np.array([*targets, *band_fractions(targets, band)], dtype=float)
 
 
 def axis_commanded(target: float) -> bool:
