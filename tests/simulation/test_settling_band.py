@@ -42,7 +42,9 @@ def test_realistic_band_is_five_counts_and_paper_keeps_two_percent():
     spec = TuningProblem.paper(15.0, "none", platform="paper-xy-rigid").fitness.spec
     assert spec.settling_band == pytest.approx(5 * enc)
     # the band of an axis is max(2 % of its target, 5 counts)
-    assert spec.band((1e-3, 50e-6)) == pytest.approx((20e-6, 5e-6))
+    # (None where 2 % wins: the metrics' own 2 %, the same bits)
+    assert spec.band((1e-3, 50e-6)) == (None, pytest.approx(5e-6))
+    assert spec.band((-0.1e-3, 0.0)) == (pytest.approx(5e-6), pytest.approx(5e-6))
     for name in ("paper-xy-ideal", "watch-polisher", "watch-polisher-ideal"):
         ideal = TuningProblem.paper(15.0, "none", platform=name).fitness.spec
         assert ideal.settling_band is None and ideal.band((1.0, 0.3)) is None

@@ -190,7 +190,13 @@ def print_evaluation(res: dict, stability: dict, infinite: dict[str, str]) -> No
     (``inf`` kept) with the reasons ``infinite``."""
     t = Table(title="Axis step metrics", show_header=True)
     t.add_column("axis")
-    for col in ("rise time (s)", "settling 2 % (s)", "overshoot (%)", "steady-state error"):
+    # A least settling band (a realistic specification) names the band in um per axis.
+    band = res.get("spec", {}).get("limits", {})
+    settle = "settling 2 % (s)"
+    if band.get("settling_band_least") is not None:
+        widths = band["settling_band"]
+        settle = f"settling ±{widths['x'] * 1e6:.3g} / ±{widths['y'] * 1e6:.3g} um (s)"
+    for col in ("rise time (s)", settle, "overshoot (%)", "steady-state error"):
         t.add_column(col, justify="right")
     units = {slot: res["platform"][slot].get("unit", "m") for slot in ("x", "y")}
     for slot in ("x", "y"):

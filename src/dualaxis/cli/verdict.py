@@ -53,6 +53,13 @@ def _settling_text(spec: Any) -> str:
     return f"settling (±{spec.describe_band()})"
 
 
+def _band_text(spec: Any) -> str:
+    """``"±2 %"``, or ``"±(2 % of the step, at least 5 um)"``."""
+    if getattr(spec, "settling_band", None) is None:
+        return "±2 %"
+    return f"±({spec.describe_band()})"
+
+
 def spec_lines(
     system: Any, metrics: Any, verdicts: dict, spec: Any, amplitude: float
 ) -> list[Line]:
@@ -86,7 +93,7 @@ def spec_lines(
             bad.append(
                 f"settling time {beyond(st, spec.settling_time)} s ≥ {spec.settling_time:g} s"
                 if math.isfinite(st)
-                else f"never settles in the ±({spec.describe_band()}) band"
+                else f"never settles in the {_band_text(spec)} band"
             )
         if not bool(v["overshoot"][0]):
             os_ = float(a.overshoot[0])

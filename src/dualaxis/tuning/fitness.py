@@ -101,13 +101,24 @@ class Specification:
     steady_state_tolerance: float | None = None
     settling_band: float | None = None
 
-    def band(self, targets: tuple[float, float]) -> tuple[float, float] | None:
+    def band(self, targets: tuple[float, float]) -> tuple[float | None, float | None] | None:
         """Half-widths of the settling bands of a move to ``targets`` (m, per axis):
-        ``max(2 % of |target|, settling_band)``; ``None``: 2 % (the metrics' default)."""
+        ``max(2 % of |target|, settling_band)``, ``None`` where the 2 % is the wider (the
+        metrics' default, the same bits as without a band); ``None``: 2 % on both."""
         if self.settling_band is None:
             return None
+        floor = self.settling_band
         fx, fy = (SETTLING_FRACTION * abs(float(v)) for v in targets)
-        return (max(fx, self.settling_band), max(fy, self.settling_band))
+        return (None if fx >= floor else floor, None if fy >= floor else floor)
+
+    def band_widths(self, targets: tuple[float, float]) -> dict[str, float]:
+        """``{"x": m, "y": m}``: the settling half-widths of a move to ``targets`` as
+        measured (``max(2 % of |target|, settling_band)``), for reports."""
+        floor = 0.0 if self.settling_band is None else self.settling_band
+        return {
+            a: max(SETTLING_FRACTION * abs(float(v)), floor)
+            for a, v in zip("xy", targets, strict=True)
+        }
 
     def describe_band(self) -> str:
         """``"2 % of the step"`` or ``"2 % of the step, at least 5 um"``."""

@@ -184,7 +184,10 @@ def evaluate_machines(job: dict[str, Any]) -> dict[str, Any]:
     h = float(design.system.sample_time)
     with np.errstate(all="ignore"):
         if objective is None and isinstance(design.scenario, StepScenario):
-            for m in metrics_on_machines(systems, params, design.scenario):
+            from dualaxis.tuning.evaluation import design_specification
+
+            band = design_specification(design).band(design.scenario.targets)
+            for m in metrics_on_machines(systems, params, design.scenario, band=band):
                 put("contour_max", m.contour["max"])
                 put("contour_rms", m.contour["rms"])
                 put("settling_x", m.x.settling_time)

@@ -180,7 +180,10 @@ class TuneResult:
                     "settling_time": self.problem.fitness.spec.settling_time,
                     "overshoot": self.problem.fitness.spec.overshoot,
                     "steady_state_error": self.problem.fitness.spec.steady_state_error,
-                    "settling_band": self.problem.fitness.spec.band(self.problem.scenario.targets),
+                    "settling_band": self.problem.fitness.spec.band_widths(
+                        self.problem.scenario.targets
+                    ),
+                    "settling_band_least": self.problem.fitness.spec.settling_band,
                 },
                 "x": {k: bool(v[0]) for k, v in ev.verdicts["x"].items()},
                 "y": {k: bool(v[0]) for k, v in ev.verdicts["y"].items()},

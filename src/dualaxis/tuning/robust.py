@@ -310,7 +310,11 @@ def monte_carlo(
     scenario = design.scenario
     step = isinstance(scenario, StepScenario)
     kwargs: dict[str, Any] = {}
-    if not step:
+    if step:
+        from dualaxis.tuning.evaluation import design_specification
+
+        kwargs["band"] = design_specification(design).band(scenario.targets)
+    else:
         path = getattr(scenario, "path", None)
         if path is None:
             raise DesignError(
