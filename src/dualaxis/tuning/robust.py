@@ -310,7 +310,7 @@ def monte_carlo(
     scenario = design.scenario
     step = isinstance(scenario, StepScenario)
     kwargs: dict[str, Any] = {}
-    if step:
+    if isinstance(scenario, StepScenario):
         from dualaxis.tuning.evaluation import design_specification
 
         kwargs["band"] = design_specification(design).band(scenario.targets)
