@@ -110,6 +110,8 @@ def evaluate(design: DesignArg, json_out: JsonOpt = False) -> None:
                 "overshoot": spec.overshoot,
                 "steady_state_error": spec.steady_state_error,
                 "steady_state_tolerance": spec.tolerance(d.scenario.amplitude),
+                "settling_band": spec.band_widths(d.scenario.targets),
+                "settling_band_least": spec.settling_band,
             },
             **{s: {k: bool(v[0]) for k, v in verdicts[s].items()} for s in ("x", "y")},
             "met": bool(verdicts["x"]["met"][0] and verdicts["y"]["met"][0]),
