@@ -184,6 +184,9 @@ def test_version_and_help():
     assert "default: the design's, else neural" in flat(r.stdout)
     r = ok(run("certify", "--help"))
     assert "Exit status: 0 if the design is certified" in flat(r.stdout)
+    # The extras' install lines keep their brackets through rich's help markup.
+    assert "pip install 'dualaxis[dask]'" in flat(ok(run("compare", "--help")).stdout)
+    assert "pip install 'dualaxis[pareto]'" in flat(ok(run("pareto", "--help")).stdout)
 
 
 def test_user_text_is_printed_literally(tmp_path):

@@ -445,7 +445,7 @@ ExecutorOpt = Annotated[
     str,
     typer.Option(
         help="local (this machine's worker processes) | dask (dask.distributed: a "
-        "LocalCluster, or --scheduler; pip install 'dualaxis[dask]')."
+        "LocalCluster, or --scheduler; pip install 'dualaxis\\[dask]')."
     ),
 ]
 SchedulerOpt = Annotated[

@@ -90,7 +90,7 @@ def pareto(
     """The Pareto front (NSGA-II, or NSGA-III) of contour error, settling time, peak
     command and p90 over the uncertainty set, under the certificate (and the step
     specification): front.csv, front.json (each point's design), front.png, and with
-    --pick K the design.toml of point K. Needs the extra: pip install 'dualaxis[pareto]'."""
+    --pick K the design.toml of point K. Needs the extra: pip install 'dualaxis\\[pareto]'."""
     from dualaxis.core.atomic import check_output_dir
     from dualaxis.io.design import load_design
     from dualaxis.io.pareto_files import front_designs, write_pareto
