@@ -28,6 +28,9 @@ from dualaxis.tuning.montecarlo import (
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 N = 10
 SMALL = 4  # chunks of 4 samples: three, the last short
+#: The quick certificates (robustness's default): the LMIs of "all" cost seconds per
+#: sample, so one short study checks those.
+QUICK = ("paper", "loop", "frozen")
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +41,7 @@ def design():
 
 @pytest.fixture(scope="module")
 def serial(design):
-    return robustness_study(design, N, 4, chunk=SMALL, certificates=("all",))
+    return robustness_study(design, N, 4, chunk=SMALL, certificates=QUICK)
 
 
 def _same(a, b) -> None:
@@ -73,16 +76,19 @@ def test_each_sample_is_its_machine_run_alone(design, serial):
 
 
 def test_every_registered_certificate_is_counted(design, serial):
-    # Every registered certificate but local (its verdict needs each sample's test runs).
-    assert tuple(serial.certified) == SAMPLE_CERTIFICATES
+    # Every registered certificate but local (its verdict needs each sample's test runs),
+    # on one sample (an LMI costs seconds on the flexible table).
+    full = robustness_study(design, 1, 4, certificates=("all",))
+    assert tuple(full.certified) == SAMPLE_CERTIFICATES
     assert set(CERTIFICATES) - set(SAMPLE_CERTIFICATES) == {"local"}
-    f = serial.result.samples.factors
-    for i in (0, N - 1):
+    f = full.result.samples.factors
+    for i in (0,):
         s = perturbed(design.system, f[i])
         cert = certify(s, design.params_2d, np.atleast_1d(design.scenario.theta), lmi=True)
         for name in SAMPLE_CERTIFICATES:
             want = bool(Fitness(certificate=name).certified(cert)[0])
-            assert bool(serial.certified[name][i]) == want, name
+            assert bool(full.certified[name][i]) == want, name
+    assert tuple(serial.certified) == QUICK
     frac = serial.fraction_certified()
     assert all(0.0 <= v <= 1.0 for v in frac.values())
     one = robustness_study(design, 3, 4, certificates=("frozen",))
@@ -112,7 +118,7 @@ def test_tornado_machines_are_one_factor_at_its_ends(design, serial):
 
 
 def test_same_bits_for_any_chunk_size_and_local_worker_count(design, serial):
-    _same(serial, robustness_study(design, N, 4, chunk=CHUNK, certificates=("all",)))  # one chunk
+    _same(serial, robustness_study(design, N, 4, chunk=CHUNK, certificates=QUICK))  # one chunk
     # Without certificates here: a fresh worker's first certify costs ~3 s, and the
     # certificates' bits are a per-machine function like the figures.
     bare = robustness_study(design, N, 4, chunk=SMALL, certificates=())
