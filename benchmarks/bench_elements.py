@@ -45,9 +45,10 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--split", action="store_true", help="also time the kernel alone")
+    ap.add_argument("--platform", default="paper-xy", help="a realistic preset")
     args = ap.parse_args()
     set_threads(args.threads)
-    plat = get_platform("paper-xy")
+    plat = get_platform(args.platform)
     base = DualAxisSystem(
         plat.plant_x, plat.plant_y, 1e-3, plat.controller("parallel"),
         plat.controller("parallel"), PIDCompensator(), plat.drive_x, plat.drive_y,
@@ -76,7 +77,9 @@ def main() -> None:
         "circle + path stage": (circle, {"path": circle.path, "window": window}),
         "step (3 s)": (step, {}),
     }
-    print(f"B = {nb}, threads {args.threads}, repeats {args.repeats}, load {_load()}")
+    print(
+        f"{args.platform}, B = {nb}, threads {args.threads}, repeats {args.repeats}, load {_load()}"
+    )
     loops = {"today": base, "every element": full}
     for name, (sc, kw) in cases.items():
         nk = sc.sample(1e-3).t.size

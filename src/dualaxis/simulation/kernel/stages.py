@@ -44,6 +44,10 @@ def measure(s, c, y, n):
         c0, c1 = c[0], c[1]
         for j in range(n):
             y[j] = 0.0 + s[0, j] * c0 + s[1, j] * c1
+    elif s.shape[0] == 4:  # a first structural mode: the same sums, unrolled
+        c0, c1, c2, c3 = c[0], c[1], c[2], c[3]
+        for j in range(n):
+            y[j] = 0.0 + s[0, j] * c0 + s[1, j] * c1 + s[2, j] * c2 + s[3, j] * c3
     else:
         for j in range(n):
             acc = 0.0
@@ -109,6 +113,17 @@ def pid_axis(g, g0, ctrl, h, r, y, ff, d, pst, u, n):
 
 
 @_inline
+def _step4(a, bv, s, j, f):
+    """``s[:, j] <- A s[:, j] + B f`` for a fourth-order plant (a structural mode), with
+    the general loop's sums in its order: the same bits, as straight-line arithmetic."""
+    x0, x1, x2, x3 = s[0, j], s[1, j], s[2, j], s[3, j]
+    s[0, j] = 0.0 + x0 * a[0, 0] + x1 * a[0, 1] + x2 * a[0, 2] + x3 * a[0, 3] + f * bv[0]
+    s[1, j] = 0.0 + x0 * a[1, 0] + x1 * a[1, 1] + x2 * a[1, 2] + x3 * a[1, 3] + f * bv[1]
+    s[2, j] = 0.0 + x0 * a[2, 0] + x1 * a[2, 1] + x2 * a[2, 2] + x3 * a[2, 3] + f * bv[2]
+    s[3, j] = 0.0 + x0 * a[3, 0] + x1 * a[3, 1] + x2 * a[3, 2] + x3 * a[3, 3] + f * bv[3]
+
+
+@_inline
 def plant_update(a, bv, s, u, w, tmp, n):
     """Hold ``u - w`` (command less load, V) over one sample through the ZOH plant:
     ``s <- A s + B (u - w)``."""
@@ -121,6 +136,9 @@ def plant_update(a, bv, s, u, w, tmp, n):
             uj = u[j] - w
             s[0, j] = 0.0 + s0 * a00 + s1 * a01 + uj * b0
             s[1, j] = 0.0 + s0 * a10 + s1 * a11 + uj * b1
+    elif order == 4:
+        for j in range(n):
+            _step4(a, bv, s, j, u[j] - w)
     else:
         for j in range(n):
             for r in range(order):
@@ -158,6 +176,15 @@ def plant_update_friction(a, bv, half_row, mech, s, z, fp, u, w, tmp, n):
                 f = uj - fj
                 s[0, j] = 0.0 + x0 * a00 + x1 * a01 + f * b0
                 s[1, j] = 0.0 + x0 * a10 + x1 * a11 + f * b1
+    elif order == 4:
+        h0, h1, h2, h3 = half_row[0], half_row[1], half_row[2], half_row[3]
+        for _ in range(nsub):
+            for j in range(n):
+                uj = u[j] - w
+                v_mid = 0.0 + s[0, j] * h0 + s[1, j] * h1 + s[2, j] * h2 + s[3, j] * h3
+                v_mid += hg * (uj - fp[j])
+                fp[j], z[j] = friction_substep(v_mid, z[j], fc, fs, vs, s2, ve, s0, s1, hs)
+                _step4(a, bv, s, j, uj - fp[j])
     else:
         for j in range(n):
             uj = u[j] - w
