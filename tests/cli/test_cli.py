@@ -448,12 +448,38 @@ def test_schedule_refuses_bad_options(tmp_path, args, msg):
 # ----------------------------------------------------------------------------- main()
 
 
+def _interrupted_in_numba() -> SystemError:
+    """What Ctrl-C landing as a compiled function returns raises: a SystemError whose
+    cause is the KeyboardInterrupt."""
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ki:
+            raise SystemError("CPUDispatcher returned a result with an exception set") from ki
+    except SystemError as exc:
+        return exc
+
+
+def test_an_interrupt_inside_a_compiled_call_exits_130(monkeypatch):
+    """The command group maps that SystemError to Ctrl-C (130, "interrupted"), not to an
+    internal error; a SystemError of its own still propagates."""
+    import dualaxis.io.design as io_design
+
+    def boom(*a, **k):
+        raise _interrupted_in_numba()
+
+    monkeypatch.setattr(io_design, "load_design", boom)
+    r = run("evaluate", EXAMPLES / "paper-15deg.toml")
+    assert r.exit_code == 130 and "interrupted" in r.stderr and "internal error" not in r.output
+
+
 @pytest.mark.parametrize(
     "exc,code,msg",
     [
         (DesignError("bad thing"), 2, "error: bad thing"),
         (KeyboardInterrupt(), 130, "interrupted"),
         (RuntimeError("oops"), 70, "internal error: RuntimeError: oops"),
+        (_interrupted_in_numba(), 130, "interrupted"),
     ],
 )
 def test_main_never_shows_a_traceback(monkeypatch, capsys, exc, code, msg):

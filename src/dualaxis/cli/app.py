@@ -84,6 +84,18 @@ def _signals() -> Iterator[list[bool]]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C or SIGTERM behind ``exc``: a signal that lands while a compiled (numba)
+    function returns surfaces as ``SystemError: ... returned a result with an exception
+    set``, the interrupt as its cause. ``None``: a real error."""
+    seen: BaseException | None = exc
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            return seen
+        seen = seen.__cause__ or seen.__context__
+    return None
+
+
 def _error_line(message: str, code: int) -> int:
     error_line(message)
     return code
@@ -155,6 +167,10 @@ class _Group(TyperGroup):
             except Abort:
                 code = EXIT_INTERRUPTED
             except KeyboardInterrupt:  # raised outside typer's own handler
+                code = EXIT_INTERRUPTED
+            except SystemError as exc:
+                if interrupt_behind(exc) is None:
+                    raise
                 code = EXIT_INTERRUPTED
             if terminated:
                 code = EXIT_TERMINATED
@@ -238,6 +254,9 @@ def main() -> None:
     except DesignError as exc:  # pragma: no cover - the group handles it; a last resort
         sys.exit(_error_line(str(exc), 2))
     except Exception as exc:  # pragma: no cover - a bug; still no traceback for the user
+        if interrupt_behind(exc) is not None:
+            err_console.print("interrupted")
+            sys.exit(EXIT_INTERRUPTED)
         err_console.print(
             f"internal error: {type(exc).__name__}: {literal(exc)} "
             "(please report this with the design file)",
